@@ -3,7 +3,7 @@ two ranks with the parallel scheme (issue: two-rank hybrid).
 
     python benchmarks/two_ranks.py [CASE.toml] [--repeat 2]
 
-Prints the wall time of each (best of ``--repeat``), the ratio to the single process, and
+Prints the wall time of each (best and median of ``--repeat`` interleaved rounds), the ratio to the single process, and
 whether the two-rank serial run wrote the same numbers as the single process. Every run uses
 one numba/BLAS thread per rank (``--threads 1``): bit-for-bit equality needs equal thread counts
 (threaded BLAS reductions may add in another order), and two ranks on 2 cores then do not
@@ -86,11 +86,22 @@ def main() -> None:
             "2 ranks, parallel scheme": [mpirun(), "-n", "2", *cosim, str(parallel_case), "-o",
                                          str(tmp / "par.h5")],
         }
-        times = {k: min(run(c) for _ in range(args.repeat)) for k, c in runs.items()}
-        base = times["1 process, serial scheme"]
-        print(f"case: {case}")
-        for k, t in times.items():
-            print(f"  {k:26s} {t:8.2f} s   ratio {t / base:5.3f}")
+        # Interleave the repeats (one of each kind per round) so that a slow spell on a shared
+        # machine falls on every kind alike rather than on one of them.
+        walls: dict[str, list[float]] = {k: [] for k in runs}
+        for _ in range(args.repeat):
+            for k, c in runs.items():
+                walls[k].append(run(c))
+        best = {k: min(w) for k, w in walls.items()}
+        median = {k: float(np.median(w)) for k, w in walls.items()}
+        key = "1 process, serial scheme"
+        print(f"case: {case}   ({args.repeat} interleaved rounds)")
+        for k in runs:
+            print(f"  {k:26s} best {best[k]:8.2f} s  ratio {best[k] / best[key]:5.3f}   "
+                  f"median {median[k]:8.2f} s  ratio {median[k] / median[key]:5.3f}")
+        ratios = [w / o for w, o in zip(walls["2 ranks, serial scheme"], walls[key])]
+        print("  per-round ratio, 2 ranks serial / 1 process: "
+              + " ".join(f"{r:.3f}" for r in ratios))
         print(f"  two-rank serial output identical to one process: "
               f"{same(tmp / 'one.h5', tmp / 'two.h5')}")
 
