@@ -30,6 +30,7 @@ from cosim.config import param
 from cosim.waves import oscillation
 
 from . import _kernels as K
+from . import body as B  # BODY (issue 8): floating rigid body
 from .geometry import (
     GROUP_FIXED,
     GROUP_LEFT_END,
@@ -168,6 +169,8 @@ class Settings:
     damping: DampingSettings = param(DampingSettings(), doc="damping zone")
     matching: MatchingSettings = param(MatchingSettings(), doc="matching row's pressure "
                                        "(hybrid; see solvers/mps/matching.py)")
+    body: B.BodySettings = param(B.BodySettings(), doc="floating rigid body (BODY, issue 8; "
+                                 "see solvers/mps/body.py)")
     gauges: tuple[float, ...] = param((), doc="x of wave gauges (free-surface elevation)",
                                       unit="m")
     probes: tuple[tuple[float, float], ...] = param(
@@ -197,6 +200,7 @@ class Settings:
         d = self.damping
         if d.x_end > d.x_start and (d.x_start < 0 or d.x_end > t.length):
             raise SettingsError("damping zone must lie inside the tank", key="damping.x_end")
+        B.check_in_tank(self)   # BODY
 
 
 class MPSSolver(Solver):
@@ -248,6 +252,10 @@ class MPSSolver(Solver):
         left = GROUP_WAVEMAKER if s.wavemaker.kind in ("piston", "flap") else GROUP_FIXED
         lat = tank(dp, t.length, -t.depth, t.water_level + t.wall_height, (t.water_x0, x1),
                    t.water_level, layers=4, bottom=t.bottom, boxes=boxes, left_group=left)
+        self.body = None        # BODY: the rigid body, its particles added to the lattice
+        if s.body.enabled:
+            self.body = B.RigidBody(s.body, s.rho, s.g, dp, t.water_level)
+            lat = B.add_to_lattice(lat, self.body, dp)
         self.pos = lat.pos
         self.kind = lat.kind
         self.group = lat.group
@@ -260,6 +268,9 @@ class MPSSolver(Solver):
         self.n_fluid0 = int(np.count_nonzero(self.kind == K.FLUID))
         self.surface = np.zeros(n, dtype=bool)
         self._dummy_parents()
+        if self.body is not None:   # BODY
+            bi = np.nonzero(self.group == B.GROUP_BODY)[0]
+            self.body.attach(bi, self.pos, self.kind[bi] == K.WALL)
         self.ndens = np.zeros(n)
         self.time = float(t0)
         self.t0 = float(t0)
@@ -466,6 +477,8 @@ class MPSSolver(Solver):
         self.pos[fl] += dt * self.vel[fl]
         self._update_walls(t_new)
         self._move_matching(dt)
+        if self.body is not None:   # BODY: move with v^n (the PPE source sees it)
+            self.body.move(dt, self.pos, self.vel)
         if not (np.isfinite(self.pos).all() and np.isfinite(self.vel).all()):
             self._check()
         tic = self._tick("explicit", tic)
@@ -511,6 +524,8 @@ class MPSSolver(Solver):
             np.maximum(pm, 0.0, out=pm)
         self.p[:m] = pm
         self.p[m:] = 0.0
+        if self.body is not None:   # BODY: load of p^{n+1}, then v^{n+1}
+            self.body.respond(self.p, self.pos, dt)
         # 4. pressure-gradient correction
         if self.grad_mode > 0:
             self._dummy_pressure()
@@ -642,6 +657,8 @@ class MPSSolver(Solver):
         st.update(self.psolver.state())
         st["time"] = float(self.time)
         st["step_count"] = int(self.step_count)
+        if self.body is not None:   # BODY
+            st.update(self.body.state())
         if self.match_idx.size:
             st["match_uz"] = self.match_uz.copy()
             st["match_ux"] = self.match_ux.copy()
@@ -653,6 +670,8 @@ class MPSSolver(Solver):
             setattr(self, k, np.array(state[k]).copy())
         self.time = float(state["time"])
         self.step_count = int(state["step_count"])
+        if self.body is not None:   # BODY
+            self.body.set_state(state)
         if self.match_idx.size:
             self.match_uz = np.array(state["match_uz"]).copy()
             self.match_ux = np.array(state["match_ux"]).copy()
@@ -670,7 +689,8 @@ class MPSSolver(Solver):
         return {"points": self.pos[keep].copy(), "p": self.p[keep].copy(),
                 "u_x": self.vel[keep, 0].copy(), "u_z": self.vel[keep, 1].copy(),
                 "kind": self.kind[keep].astype(float), "free_surface":
-                self.surface[keep].astype(float)}
+                self.surface[keep].astype(float),
+                "body": (self.group[keep] == B.GROUP_BODY).astype(float)}   # BODY
 
     def surface_elevation(self, x: float, half_width: float | None = None) -> float:
         """Free-surface elevation at x: highest fluid particle within +-half_width (default
@@ -705,6 +725,8 @@ class MPSSolver(Solver):
             out["eta"] = np.array([self.surface_elevation(x) for x in self.settings.gauges])
         if self.settings.probes:
             out["probe_p"] = np.array([self.probe_pressure(x, z) for x, z in self.settings.probes])
+        if self.body is not None:   # BODY
+            out.update(self.body.series(self.pos[fl]))
         if self.last_solve is not None:
             out["cg_iterations"] = float(self.last_solve.iterations)
         return out
