@@ -1,0 +1,51 @@
+"""Floating body, large motion and water on deck (issue 8): a box with a freeboard of one
+spacing released at 30 deg of roll swings over to the other side (to about -27 deg), whose deck
+edge dips under and takes water; no fluid particle may enter the body, and the fluid particles
+are all kept."""
+
+import math
+
+import numpy as np
+
+from cosim.config import build_settings
+from solvers.mps import MPSSolver, Settings
+from solvers.mps import polygon as P
+
+DP = 0.025
+B, D, FB = 0.25, 0.075, 0.025          # draft 3 dp, freeboard 1 dp
+
+
+def test_box_at_30_degrees_takes_water_on_deck_without_penetration():
+    tab = {"dp": DP, "tank": {"length": 0.75, "depth": 0.25, "wall_height": 0.15},
+           "body": {"polygon": [[-B / 2, -D], [B / 2, -D], [B / 2, FB], [-B / 2, FB]],
+                    "position": [0.375, 0.0], "mass": 1000 * B * D,
+                    "angle": math.radians(30.0), "spring_sway": 50.0}}
+    m = MPSSolver(build_settings(Settings, tab))
+    m.initialize(0.0)
+    n0 = int(np.count_nonzero(m.kind == 0))
+    inside, on_deck, roll = [], [], []
+    for _ in range(30):
+        m.advance(0.025)
+        s = m.series()
+        fl = m.kind == 0
+        inside.append(int(s["body_fluid_inside"]))
+        # fluid above the deck: within the box's footprint, above the deck line in the body
+        # frame (x' in (-B/2, B/2), z' > FB)
+        b = m.body
+        c, sn = math.cos(b.theta), math.sin(b.theta)
+        rel = m.pos[fl] - b.xg
+        xb = c * rel[:, 0] + sn * rel[:, 1] + b.qg[0]
+        zb = -sn * rel[:, 0] + c * rel[:, 1] + b.qg[1]
+        on_deck.append(int(np.count_nonzero((np.abs(xb) < B / 2) & (zb > FB)
+                                            & (zb < FB + 4 * DP))))
+        roll.append(math.degrees(b.theta))
+        assert int(np.count_nonzero(fl)) == n0
+    assert max(inside) == 0, f"fluid particles inside the body: {inside}"
+    # measured: the low (left) deck holds 1-2 particles at the start; after rolling through
+    # upright (t > 0.3 s) to about -27 deg the right deck takes 2-3 particles
+    assert max(on_deck[12:]) >= 2, f"no water on deck after the roll-over: {on_deck}"
+    # it rolls back towards upright (restoring moment) and does not capsize
+    assert min(abs(r) for r in roll) < 10.0 and max(abs(r) for r in roll) < 40.0
+    # the polygon check used above agrees with the body's own count
+    fl = m.kind == 0
+    assert P.contains(m.body.vertices_now(), m.pos[fl]).sum() == inside[-1]
