@@ -1,14 +1,15 @@
 """Heave and roll free decay of the floating box (issue 8, acceptance 2).
 
 Heave: a box made lighter (M = rho B D / (1 + heave)) released at the draft D, i.e.
-``--heave`` x its equilibrium draft deeper (sway and roll free); roll: released at ``--roll`` deg
-(sway and heave free). Natural period from the mean spacing of the zero crossings of the
-response about its mean over the last part of the record, damping ratio from the logarithmic
-decrement of successive extrema (``zeta = delta / sqrt(4 pi^2 + delta^2)``). The heave period
+``--heave`` x its equilibrium draft deeper (sway and roll free); roll: started upright with the
+roll rate ``--roll-rate`` (sway and heave free; a box rotated off the fluid lattice would start
+with gaps and overlaps). Natural period and damping ratio from a least-squares fit of a damped
+linear oscillator to the start of the record (the heave of this shallow box is damped too
+strongly, zeta ~ 0.5, for zero crossings or a logarithmic decrement). The heave period
 is compared with the estimate ``T = 2 pi sqrt((M + m_a) / (rho g B))`` for two added masses of
-the 2D rectangle: the infinite-frequency one of its Lewis form (Lewis 1929; Landweber & de
-Macagno 1957: ``m_a = rho pi/2 M_s^2 ((1 + a1)^2 + 3 a3^2)``) and the one measured for B/T = 3
-near this frequency (see README.md).
+the 2D rectangle: the infinite-frequency added mass of its Lewis form (Lewis 1929; Landweber & de
+Macagno 1957: ``m_a = rho pi/2 M_s^2 ((1 + a1)^2 + 3 a3^2)``), and the added mass the
+measured period implies (see README.md).
 
 Run from the worktree root::
 
@@ -21,7 +22,7 @@ import argparse
 import math
 
 import numpy as np
-from common import HERE, RHO, G, box_dims, run, save, table
+from common import HERE, OUT, RHO, G, box_dims, run, save, table
 
 
 def lewis_coefficients(half_beam_over_draft: float, sigma: float) -> tuple[float, float]:
@@ -49,24 +50,37 @@ def lewis_heave_added_mass(beam: float, draft: float, sigma: float) -> tuple[flo
     return RHO * math.pi / 2 * ms * ms * ((1 + a1) ** 2 + 3 * a3 * a3), sigma
 
 
-def period_and_damping(t: np.ndarray, y: np.ndarray, t_from: float = 0.0):
-    """(period s, damping ratio, number of half cycles used) of a decaying oscillation."""
-    sel = t >= t_from
-    t, y = t[sel], y[sel]
-    y = y - y[len(y) // 2:].mean()     # about the settled mean
-    s = np.sign(y)
-    k = np.nonzero(s[1:] * s[:-1] < 0)[0]
-    tz = t[k] - y[k] * (t[k + 1] - t[k]) / (y[k + 1] - y[k])
-    if len(tz) < 3:
-        return float("nan"), float("nan"), 0
-    tz = tz[:7]                         # the first three cycles (decay to the noise after)
-    period = 2 * float(np.mean(np.diff(tz)))
-    ext = [np.abs(y[(t >= a) & (t < b)]).max() for a, b in zip(tz[:-1], tz[1:], strict=False)]
-    ext = np.array(ext[:4])
-    if len(ext) < 2:
-        return period, float("nan"), len(tz) - 1
-    delta = 2 * float(np.mean(np.log(ext[:-1] / ext[1:])))   # per full cycle
-    return period, delta / math.sqrt(4 * math.pi ** 2 + delta * delta), len(tz) - 1
+def _model(t, y_eq, amp, zeta, wd, phi):
+    wn = wd / np.sqrt(max(1.0 - zeta * zeta, 1e-6))
+    return y_eq + amp * np.exp(-zeta * wn * t) * np.cos(wd * t + phi)
+
+
+def period_and_damping(t: np.ndarray, y: np.ndarray, window: float, guess: float):
+    """Least-squares fit of a damped oscillator ``y_eq + A exp(-zeta wn t) cos(wd t + phi)``
+    to the record over [0, window] (before the tank's own still-water noise and the waves
+    reflected by the end walls come back). Returns (natural period 2 pi / wn in s, damping
+    ratio zeta, settled value y_eq, RMS misfit)."""
+    from scipy.optimize import curve_fit
+
+    sel = t <= window + 1e-9
+    ts, ys = t[sel], y[sel]
+    best = None
+    for z0 in (0.05, 0.2, 0.5):
+        p0 = [ys[-1], ys[0] - ys[-1], z0, 2 * math.pi / guess, 0.0]
+        try:
+            p, _ = curve_fit(_model, ts, ys, p0=p0, maxfev=20000,
+                             bounds=([-np.inf, -np.inf, 0.0, 0.2 * p0[3], -math.pi],
+                                     [np.inf, np.inf, 0.95, 5 * p0[3], math.pi]))
+        except RuntimeError:
+            continue
+        rms = float(np.sqrt(np.mean((_model(ts, *p) - ys) ** 2)))
+        if best is None or rms < best[1]:
+            best = (p, rms)
+    if best is None:
+        return float("nan"), float("nan"), float("nan"), float("nan")
+    (y_eq, _, zeta, wd, _), rms = best
+    wn = wd / math.sqrt(1 - zeta * zeta)
+    return 2 * math.pi / wn, float(zeta), float(y_eq), rms
 
 
 def main() -> None:
@@ -74,8 +88,12 @@ def main() -> None:
     ap.add_argument("--dp", type=float, nargs="+", default=[0.02, 0.01])
     ap.add_argument("--t-end", type=float, default=4.0)
     ap.add_argument("--heave", type=float, default=0.2, help="initial extra draft / D")
-    ap.add_argument("--roll", type=float, default=5.0, help="initial roll, deg")
+    ap.add_argument("--roll-rate", type=float, default=1.2,
+                    help="initial roll rate, rad/s (from upright; ~10 deg of roll)")
     ap.add_argument("--modes", nargs="+", default=["heave", "roll"])
+    ap.add_argument("--reuse", action="store_true", help="analyse the stored runs in out/")
+    ap.add_argument("--heave-window", type=float, default=0.9, help="fit window, s")
+    ap.add_argument("--roll-window", type=float, default=1.8, help="fit window, s")
     a = ap.parse_args()
     base = table()
     bw, d, fb = box_dims(base)
@@ -93,11 +111,20 @@ def main() -> None:
                 tab = table(dp=dp, body={"mass": RHO * bw * d / (1 + a.heave)})
                 key, y0 = "body_heave", None
             else:
-                tab = table(dp=dp, body={"angle": math.radians(a.roll)})
+                tab = table(dp=dp, body={"velocity": [0.0, 0.0, a.roll_rate]})
                 key, y0 = "body_roll", None
-            res = run(tab, a.t_end, every=0.01)
+            stored = OUT / f"decay_{mode}_dp{dp:g}.npz"
+            if a.reuse and stored.exists():
+                res = dict(np.load(stored))
+                res.update(steps=-1, wall=float("nan"), inertia=_inertia(base))
+            else:
+                res = run(tab, a.t_end, every=0.01)
             y = res[key] if y0 is None else res[key] - y0
-            per, zeta, nh = period_and_damping(res["t"], y)
+            window = a.heave_window if mode == "heave" else a.roll_window
+            per, zeta, y_eq, rms = period_and_damping(res["t"], y, window,
+                                                      0.8 if mode == "heave" else 0.9)
+            if mode == "roll":
+                print(f"      largest roll {math.degrees(np.abs(y).max()):.2f} deg")
             found[(mode, dp)] = per
             extra = ""
             if mode == "roll":
@@ -111,8 +138,11 @@ def main() -> None:
                 ma = k_heave * (per / (2 * math.pi)) ** 2 - m_h
                 extra = (f"; added mass from the period {ma:.1f} kg/m = "
                          f"{ma / (RHO * bw * d):.2f} rho B D")
-            print(f"{mode:5s} dp = {dp:.3f} m: period {per:.3f} s, damping ratio {zeta:.3f} "
-                  f"({nh} half cycles); max fluid inside {int(res['body_fluid_inside'].max())}; "
+            unit = (1e3, "mm") if mode == "heave" else (180 / math.pi, "deg")
+            print(f"{mode:5s} dp = {dp:.3f} m: natural period {per:.3f} s, damping ratio "
+                  f"{zeta:.3f} (fit over t <= {window} s: settled at {unit[0] * y_eq:.2f} "
+                  f"{unit[1]}, RMS misfit {unit[0] * rms:.2f} {unit[1]}); max fluid inside "
+                  f"{int(res['body_fluid_inside'].max())}; "
                   f"{res['steps']} steps, {res['wall']:.0f} s{extra}", flush=True)
             save(HERE / f"decay_{mode}_dp{dp:g}.npz", res)
         if len(a.dp) >= 2:
@@ -125,6 +155,11 @@ def main() -> None:
     print(f"strip estimate: infinite-frequency Lewis heave added mass (B/T = {bw / d:.1f}, "
           f"sigma {sig:.3f}) {ma_inf:.1f} kg/m = {ma_inf / (RHO * bw * d):.2f} rho B D -> heave "
           f"period {t_inf:.3f} s (a lower bound: 2D heave added mass grows as the frequency falls)")
+
+
+def _inertia(tab: dict) -> float:
+    bw, d, fb = box_dims(tab)
+    return tab["body"]["mass"] * (bw * bw + (d + fb) ** 2) / 12
 
 
 def _gm(tab: dict) -> float:

@@ -67,6 +67,10 @@ class BodySettings:
         "polygon drawn about its waterline centre: the waterline centre)", unit="m")
     angle: float = param(0.0, doc="initial roll angle about the centre of gravity, positive "
                          "counter-clockwise (right side up)", unit="rad", gt=-1.5, lt=1.5)
+    velocity: tuple[float, ...] = param(
+        (0.0, 0.0, 0.0), doc="initial velocity of the centre of gravity (u_x, u_z) in m/s and "
+        "roll rate in rad/s (free decays from the lattice-aligned rest position without "
+        "moving the body off the fluid lattice)")
     mass: float = param(0.0, doc="mass per unit length; 0: rho times the area under the "
                         "still-water level at the start (the Archimedes mass)", unit="kg/m",
                         ge=0)
@@ -120,6 +124,9 @@ class BodySettings:
             if not P.contains(v, np.array([self.cog]))[0]:
                 raise SettingsError(f"the centre of gravity {tuple(self.cog)} lies outside the "
                                     f"polygon (body frame)", key="cog")
+        if len(self.velocity) != 3:
+            raise SettingsError(f"velocity must be (u_x, u_z, omega), got {self.velocity}",
+                                key="velocity")
         if self.coupling_mass and len(self.coupling_mass) != 3:
             raise SettingsError("coupling_mass needs three values (sway, heave, roll) or none",
                                 key="coupling_mass")
@@ -216,8 +223,9 @@ class RigidBody:
         # state
         self.xg = self.xg0.copy()
         self.theta = float(b.angle)
-        self.v = np.zeros(2)
-        self.omega = 0.0
+        v0 = np.where(self.free, np.asarray(b.velocity, dtype=float), 0.0)
+        self.v = v0[:2].copy()
+        self.omega = float(v0[2])
         self.acc = np.zeros(3)
         self.force = np.zeros(2)     # hydrodynamic force of the last step, N/m
         self.moment = 0.0            # hydrodynamic moment about X_G, N m/m

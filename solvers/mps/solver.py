@@ -271,6 +271,7 @@ class MPSSolver(Solver):
         if self.body is not None:   # BODY
             bi = np.nonzero(self.group == B.GROUP_BODY)[0]
             self.body.attach(bi, self.pos, self.kind[bi] == K.WALL)
+            self.body.place(self.pos, self.vel)
         self.ndens = np.zeros(n)
         self.time = float(t0)
         self.t0 = float(t0)

@@ -49,3 +49,32 @@ def test_box_at_30_degrees_takes_water_on_deck_without_penetration():
     # the polygon check used above agrees with the body's own count
     fl = m.kind == 0
     assert P.contains(m.body.vertices_now(), m.pos[fl]).sum() == inside[-1]
+
+
+def _light_box(coupling):
+    b = {"polygon": [[-0.12, -0.08], [0.12, -0.08], [0.12, 0.04], [-0.12, 0.04]],
+         "position": [0.5, 0.0], "mass": 16.0, "spring_sway": 50.0}
+    if coupling is not None:
+        b["coupling_mass"] = coupling
+    m = MPSSolver(build_settings(Settings, {
+        "dp": 0.02, "tank": {"length": 1.0, "depth": 0.3, "wall_height": 0.1}, "body": b}))
+    m.initialize(0.0)
+    fz, heave = [], []
+    for _ in range(25):
+        m.advance(0.01)
+        s = m.series()
+        fz.append(s["body_force"][1] / (16.0 * 9.81))
+        heave.append(s["body_heave"])
+    return np.array(fz[5:]), np.array(heave)
+
+
+def test_coupling_mass_stabilises_a_light_box():
+    """A box of 16 kg/m (heave added mass about as large) released 20 % deeper than its
+    equilibrium. Plain explicit exchange: the load flips from step to step (measured: per
+    output 1.4..2.3 Mg, the box barely rises); with the default coupling mass it stays near
+    Mg and the box rises towards the equilibrium (+13 mm less the fall of the free surface)."""
+    fz0, h0 = _light_box([0.0, 0.0, 0.0])
+    fz, h = _light_box(None)
+    assert np.ptp(fz0) > 0.5 and fz0.mean() > 1.3
+    assert np.ptp(fz) < 0.2 and abs(fz.mean() - 1.0) < 0.1
+    assert h.max() > 0.008 and h0.max() < 0.005
