@@ -169,7 +169,37 @@ def _fail(transport, ranks: int, message: str, code: int, report: bool = True) -
     return code
 
 
+class _LogProgress:
+    """Progress for a log file or CI (stderr not a terminal): a line at every tenth of the run
+    and at least every ``every`` seconds of wall time, instead of a bar that would be hidden."""
+
+    def __init__(self, total: int, every: float = 60.0) -> None:
+        import time
+
+        self._clock = time.monotonic
+        self.total, self.every = max(total, 1), every
+        self.start = self.last = self._clock()
+        self.next_tenth = 1
+
+    def update(self, done: int, n: int, t: float) -> None:
+        now = self._clock()
+        tenth = 10 * done // self.total
+        if tenth < self.next_tenth and now - self.last < self.every:
+            return
+        self.next_tenth = tenth + 1
+        self.last = now
+        elapsed = now - self.start
+        eta = elapsed * (self.total - done) / done if done else float("nan")
+        print(f"cosim: step {done}/{self.total} ({100 * done / self.total:.0f} %), t = {t:.3f} s, "
+              f"{elapsed:.0f} s elapsed, ~{eta:.0f} s to go", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        pass
+
+
 def _progress_bar(total: int):
+    if not sys.stderr.isatty():
+        return _LogProgress(total)
     from tqdm import tqdm
 
     class Bar:

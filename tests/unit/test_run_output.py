@@ -181,3 +181,13 @@ def test_a_reader_watching_the_run_file_does_not_disturb_the_run(write_case, tmp
     assert proc.returncode == 0, err
     assert seen[-1] > seen[0]  # the reader saw the run grow
     assert read_status(out) == "finished"
+
+
+def test_a_run_logged_to_a_file_reports_progress_every_tenth(write_case, tmp_path):
+    # stderr is a pipe here, as in CI: a progress bar would be hidden, so lines are printed.
+    case = write_case(ode_case(t_end=1.0, dt=0.01, interval=0.5))
+    r = run_cosim("run", str(case), "-o", str(tmp_path / "run.h5"))
+    assert r.returncode == 0, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("cosim: step ")]
+    assert [ln.split()[2] for ln in lines] == [f"{10 * k}/100" for k in range(1, 11)]
+    assert "t = 1.000 s" in lines[-1]
