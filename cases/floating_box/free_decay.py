@@ -22,7 +22,7 @@ import argparse
 import math
 
 import numpy as np
-from common import HERE, OUT, RHO, G, box_dims, run, save, table
+from common import OUT, RHO, G, box_dims, run, save, table
 
 
 def lewis_coefficients(half_beam_over_draft: float, sigma: float) -> tuple[float, float]:
@@ -92,8 +92,9 @@ def main() -> None:
                     help="initial roll rate, rad/s (from upright; ~10 deg of roll)")
     ap.add_argument("--modes", nargs="+", default=["heave", "roll"])
     ap.add_argument("--reuse", action="store_true", help="analyse the stored runs in out/")
+    ap.add_argument("--tag", default="", help="suffix of the stored runs' file names")
     ap.add_argument("--heave-window", type=float, default=0.9, help="fit window, s")
-    ap.add_argument("--roll-window", type=float, default=1.8, help="fit window, s")
+    ap.add_argument("--roll-window", type=float, default=1.0, help="fit window, s")
     a = ap.parse_args()
     base = table()
     bw, d, fb = box_dims(base)
@@ -113,7 +114,7 @@ def main() -> None:
             else:
                 tab = table(dp=dp, body={"velocity": [0.0, 0.0, a.roll_rate]})
                 key, y0 = "body_roll", None
-            stored = OUT / f"decay_{mode}_dp{dp:g}.npz"
+            stored = OUT / f"decay_{mode}_dp{dp:g}{a.tag}.npz"
             if a.reuse and stored.exists():
                 res = dict(np.load(stored))
                 res.update(steps=-1, wall=float("nan"), inertia=_inertia(base))
@@ -136,15 +137,28 @@ def main() -> None:
             else:
                 m_h = RHO * bw * d / (1 + a.heave)
                 ma = k_heave * (per / (2 * math.pi)) ** 2 - m_h
+                # impulsive added mass from the start: h = a0 t^2 / 2 over t <= 0.04 s, the
+                # net hydrostatic force F0 = rho g B D - M g accelerates M + m_a
+                early = (res["t"] > 0) & (res["t"] <= 0.04 + 1e-9)
+                tt, hh = res["t"][early], res["body_heave"][early]
+                a0 = 2 * float(np.sum(hh * tt * tt) / np.sum(tt ** 4))
+                f0 = RHO * G * bw * d - m_h * G
+                ma0 = f0 / a0 - m_h
+                found[("ma0", dp)] = ma0
                 extra = (f"; added mass from the period {ma:.1f} kg/m = "
-                         f"{ma / (RHO * bw * d):.2f} rho B D")
+                         f"{ma / (RHO * bw * d):.2f} rho B D; from the initial acceleration "
+                         f"{a0:.3f} m/s^2: {ma0:.1f} kg/m = {ma0 / (RHO * bw * d):.2f} rho B D")
             unit = (1e3, "mm") if mode == "heave" else (180 / math.pi, "deg")
             print(f"{mode:5s} dp = {dp:.3f} m: natural period {per:.3f} s, damping ratio "
                   f"{zeta:.3f} (fit over t <= {window} s: settled at {unit[0] * y_eq:.2f} "
                   f"{unit[1]}, RMS misfit {unit[0] * rms:.2f} {unit[1]}); max fluid inside "
                   f"{int(res['body_fluid_inside'].max())}; "
                   f"{res['steps']} steps, {res['wall']:.0f} s{extra}", flush=True)
-            save(HERE / f"decay_{mode}_dp{dp:g}.npz", res)
+            save(stored, res)
+        if len(a.dp) >= 2 and mode == "heave":
+            q = [found[("ma0", dp)] for dp in a.dp]
+            print(f"heave: initial added mass {', '.join(f'{x:.1f}' for x in q)} kg/m; "
+                  f"difference {100 * abs(q[-1] - q[0]) / q[-1]:.1f} %")
         if len(a.dp) >= 2:
             p = [found[(mode, dp)] for dp in a.dp]
             dev = abs(p[-1] - p[0]) / p[-1]
@@ -152,9 +166,17 @@ def main() -> None:
                   f"{100 * dev:.1f} % (target 5 %: {'PASS' if dev < 0.05 else 'FAIL'})")
     ma_inf, sig = lewis_heave_added_mass(bw, d, 1.0)
     t_inf = 2 * math.pi * math.sqrt((mass + ma_inf) / k_heave)
+    if ("ma0", a.dp[-1]) in found:
+        ma0 = found[("ma0", a.dp[-1])]
+        m_h = RHO * bw * d / (1 + a.heave)
+        print(f"heave period with the initial added mass of dp = {a.dp[-1]}: "
+              f"2 pi sqrt((M + m_a) / (rho g B)) = "
+              f"{2 * math.pi * math.sqrt((m_h + ma0) / k_heave):.3f} s")
     print(f"strip estimate: infinite-frequency Lewis heave added mass (B/T = {bw / d:.1f}, "
           f"sigma {sig:.3f}) {ma_inf:.1f} kg/m = {ma_inf / (RHO * bw * d):.2f} rho B D -> heave "
-          f"period {t_inf:.3f} s (a lower bound: 2D heave added mass grows as the frequency falls)")
+          f"period {t_inf:.3f} s for M = {mass} kg/m, "
+          f"{2 * math.pi * math.sqrt((RHO * bw * d / (1 + a.heave) + ma_inf) / k_heave):.3f} s "
+          f"for the lighter heave-decay box")
 
 
 def _inertia(tab: dict) -> float:
