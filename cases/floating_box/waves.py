@@ -58,7 +58,9 @@ def main() -> None:
               f"{scale * np.ptp(y) / 2:6.2f} {unit}, period {upcross_period(t[last], y):.3f} s "
               f"(wave period {T} s)")
     print(f"  fluid particles inside the body: max {int(res['body_fluid_inside'].max())} over "
-          f"{len(t)} outputs")
+          f"{len(t)} outputs (at {int(np.count_nonzero(res['body_fluid_inside']))} outputs), "
+          f"deepest {res['body_fluid_depth'].max() / dp:.2f} dp inside the boundary (the wall "
+          f"particles stand at 0.5 dp)")
     print(f"  fluid particles: {int(res['n_fluid'][0])} at the start, {int(res['n_fluid'][-1])} "
           f"at the end; volume {res['volume'][0]:.5f} -> {res['volume'][-1]:.5f} m^2/m")
     # water on deck at the end: fluid above the deck within the box's footprint (body frame)

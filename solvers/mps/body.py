@@ -319,21 +319,28 @@ class RigidBody:
     def vertices_now(self) -> np.ndarray:
         return self.xg + self.verts_rel @ _rot(self.theta).T
 
-    def fluid_inside(self, pos_fluid: np.ndarray) -> int:
-        """Number of fluid particles whose centre lies inside the body's polygon."""
+    def fluid_inside(self, pos_fluid: np.ndarray) -> tuple[int, float]:
+        """Number of fluid particles whose centre lies inside the body's polygon, and the
+        largest depth of such a centre below the boundary (m; 0 if none). The wall particles
+        stand dp/2 inside the boundary: a centre less than about dp/2 inside is a particle
+        pressed against the wall layer, deeper is one that went through it."""
         v = self.vertices_now()
         lo, hi = v.min(0), v.max(0)
-        near = np.all((pos_fluid >= lo) & (pos_fluid <= hi), axis=1)
-        return int(P.contains(v, pos_fluid[near]).sum())
+        near = pos_fluid[np.all((pos_fluid >= lo) & (pos_fluid <= hi), axis=1)]
+        ins = P.contains(v, near)
+        if not np.any(ins):
+            return 0, 0.0
+        return int(ins.sum()), float(P.distance(v, near[ins]).max())
 
     def series(self, pos_fluid: np.ndarray) -> dict:
         v = self.vertices_now()
+        n_in, depth = self.fluid_inside(pos_fluid)
         return {"body_sway": float(self.xg[0] - self.xg0[0]),
                 "body_heave": float(self.xg[1] - self.xg0[1]),
                 "body_roll": self.theta,
                 "body_keel": float(v[:, 1].min()),
                 "body_force": self.force.copy(), "body_moment": self.moment,
-                "body_fluid_inside": float(self.fluid_inside(pos_fluid))}
+                "body_fluid_inside": float(n_in), "body_fluid_depth": depth}
 
 
 def add_to_lattice(lat, body: RigidBody, dp: float):

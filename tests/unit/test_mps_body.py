@@ -175,3 +175,14 @@ def test_outputs_mark_the_body():
               "body_fluid_inside"):
         assert k in s
     assert s["body_fluid_inside"] == 0
+
+
+def test_fluid_inside_counts_and_depth():
+    m = make(dp=0.02)
+    fl = np.nonzero(m.kind == 0)[0]
+    xg = m.body.xg
+    m.pos[fl[0]] = (xg[0], -D + 0.005)         # 5 mm above the keel, inside
+    m.pos[fl[1]] = (xg[0] + B / 2 - 0.002, -0.03)   # 2 mm inside the right side
+    s = m.series()
+    assert s["body_fluid_inside"] == 2
+    assert s["body_fluid_depth"] == pytest.approx(0.005)
