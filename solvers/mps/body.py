@@ -26,9 +26,9 @@ sees their velocity), the pressure equation is solved, then the body is accelera
 of the new pressure, ``v^{n+1} = v^n + dt a^n`` (symplectic Euler). An explicit exchange is
 unstable when the body is lighter than the fluid it accelerates (the added mass m_a): the load
 at step n answers the acceleration of step n-1 with ``-m_a a^{n-1}``, so
-``a^n = (F0 - m_a a^{n-1}) / M`` grows by ``-m_a/M`` per step. We add a coupling mass ``M_c``
-on both sides (after the "artificial added mass" of partitioned fluid-structure schemes,
-e.g. Soeberg/Idelsohn's and Brummelen's analyses of added-mass instability):
+``a^n = (F0 - m_a a^{n-1}) / M`` grows by ``-m_a/M`` per step. (the added-mass instability of
+partitioned schemes; Causin, Gerbeau & Nobile 2005, CMAME 194:4506). We add a coupling mass
+``M_c`` on both sides (the "artificial added mass" stabilisation of partitioned schemes):
 
     ``(M + M_c) a^n = F^n + M_c a^{n-1}``
 
@@ -287,12 +287,15 @@ class RigidBody:
         m = float(np.sum(arm[:, 0] * f[:, 1] - arm[:, 1] * f[:, 0]))
         return f.sum(0), m
 
-    def respond(self, p: np.ndarray, pos: np.ndarray, dt: float) -> None:
+    def respond(self, p: np.ndarray, pos: np.ndarray, dt: float, a_frame: float = 0.0) -> None:
         """Accelerate the body by the load of the new pressure, gravity, spring and damper
-        (second half of the step), with the coupling mass (module docstring)."""
+        (second half of the step), with the coupling mass (module docstring). ``a_frame``: the
+        tank's horizontal acceleration when the solver works in a swaying tank's frame (the
+        body then feels ``-M a_frame`` like the fluid)."""
         f, m = self.load(p, pos)
         self.force, self.moment = f, m
-        fx = f[0] - self.b.spring_sway * (self.xg[0] - self.xg0[0]) - self.b.damper_sway * self.v[0]
+        fx = (f[0] - self.b.spring_sway * (self.xg[0] - self.xg0[0])
+              - self.b.damper_sway * self.v[0] - self.mass * a_frame)
         fz = f[1] - self.mass * self.g
         total = np.array([fx, fz, m])
         a = (total + self.mc * self.acc) / (self.minv + self.mc)

@@ -526,7 +526,7 @@ class MPSSolver(Solver):
         self.p[:m] = pm
         self.p[m:] = 0.0
         if self.body is not None:   # BODY: load of p^{n+1}, then v^{n+1}
-            self.body.respond(self.p, self.pos, dt)
+            self.body.respond(self.p, self.pos, dt, self._tank_acceleration(t_new))
         # 4. pressure-gradient correction
         if self.grad_mode > 0:
             self._dummy_pressure()

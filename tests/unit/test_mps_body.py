@@ -186,3 +186,20 @@ def test_fluid_inside_counts_and_depth():
     s = m.series()
     assert s["body_fluid_inside"] == 2
     assert s["body_fluid_depth"] == pytest.approx(0.005)
+
+
+def test_dry_body_in_a_swaying_frame_and_the_coupling_mass_fixed_point():
+    """No water load: the body's acceleration tends to the frame's -a_frame, whatever the
+    coupling mass (its fixed point is the true dynamics); the error shrinks by
+    M_c / (M + M_c) per step."""
+    m = make(dp=0.02, free_heave=False, free_roll=False, coupling_mass=[19.2, 0.0, 0.0])
+    b = m.body
+    p = np.zeros_like(m.p)
+    errs = []
+    for _ in range(6):
+        b.respond(p, m.pos, 1e-3, a_frame=2.0)
+        errs.append(b.acc[0] + 2.0)
+    ratio = b.mc[0] / (b.mass + b.mc[0])
+    assert errs[-1] / errs[-2] == pytest.approx(ratio, rel=1e-9)
+    assert abs(errs[-1]) < 2.0 * ratio ** 5 * 1.0001
+    assert b.acc[1] == 0.0 and b.acc[2] == 0.0
