@@ -26,18 +26,22 @@ sees their velocity), the pressure equation is solved, then the body is accelera
 of the new pressure, ``v^{n+1} = v^n + dt a^n`` (symplectic Euler). An explicit exchange is
 unstable when the body is lighter than the fluid it accelerates (the added mass m_a): the load
 at step n answers the acceleration of step n-1 with ``-m_a a^{n-1}``, so
-``a^n = (F0 - m_a a^{n-1}) / M`` grows by ``-m_a/M`` per step. (the added-mass instability of
-partitioned schemes; Causin, Gerbeau & Nobile 2005, CMAME 194:4506). We add a coupling mass
-``M_c`` on both sides (the "artificial added mass" stabilisation of partitioned schemes):
+``a^n = (F0 - m_a a^{n-1}) / M`` is multiplied by ``-m_a/M`` per step (the added-mass
+instability of partitioned schemes; Causin, Gerbeau & Nobile 2005, CMAME 194:4506). We add a
+coupling mass ``M_c`` on both sides (the "artificial added mass" stabilisation):
 
     ``(M + M_c) a^n = F^n + M_c a^{n-1}``
 
 Its fixed point is the true dynamics ``(M + m_a) a = F0``; the error of a step is multiplied by
 ``(M_c - m_a) / (M + M_c)``, which is below 1 in magnitude for any ``M_c > (m_a - M)/2``; with
-``M_c ~ m_a`` it is near 0. The default M_c is the impulsive (high-frequency, p = 0 on the free
-surface) added mass of the waterline beam B and draft D (REFERENCES: a flat plate of width B
-in a half plane): heave ``rho pi B^2 / 8``, sway ``rho pi D^2 / 2``, roll ``rho pi B^4 / 256``.
-What it costs: a lag of a few sub-steps (~ms) in the response to a change of load.
+``M_c ~ m_a`` it is near 0. The default M_c is an impulsive (high-frequency, p = 0 on the
+free surface) added mass from the waterline beam B and draft D, by flat plates in a half plane:
+heave ``rho pi B^2 / 8`` (a plate of width B), sway ``rho pi D^2 / 2`` (a plate of depth D),
+roll ``rho pi B^4 / 256`` (a plate of width B turning about its centre). What it costs: a lag
+of a few sub-steps (~ms) in the response to a change of load. Measured
+(``tests/verification/test_mps_body_deck.py``): a 16 kg/m box whose heave added mass is
+~36 kg/m, plain explicit exchange: the load per output jumps between 1.4 and 2.3 Mg and the box
+hardly moves; with the default coupling mass the load stays within 0.97..1.04 Mg.
 """
 
 from __future__ import annotations
