@@ -203,3 +203,23 @@ def test_dry_body_in_a_swaying_frame_and_the_coupling_mass_fixed_point():
     assert errs[-1] / errs[-2] == pytest.approx(ratio, rel=1e-9)
     assert abs(errs[-1]) < 2.0 * ratio ** 5 * 1.0001
     assert b.acc[1] == 0.0 and b.acc[2] == 0.0
+
+
+@pytest.mark.parametrize("case", ["case_still.toml", "case_tank.toml", "case_paper.toml",
+                                  "case_paper_coarse.toml"])
+def test_floating_box_case_files_build(case):
+    import tomllib
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "cases" / "floating_box" / case
+    with open(path, "rb") as f:
+        solvers = tomllib.load(f)["solvers"]
+    tab = next(t for t in solvers.values() if t["type"] == "mps")
+    s = build_settings(Settings, {k: v for k, v in tab.items() if k not in ("type", "rank")})
+    assert s.body.enabled
+    v = P.normalise(s.body.polygon)
+    # box sides and draft on multiples of dp (README: a box off the fluid lattice starts over
+    # a gap)
+    x = np.asarray(s.body.position)[0] + v[:, 0]
+    assert np.allclose(np.round(x / s.dp) * s.dp, x, atol=1e-9)
+    assert np.allclose(np.round(v[:, 1] / s.dp) * s.dp, v[:, 1], atol=1e-9)
