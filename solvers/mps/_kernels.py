@@ -28,7 +28,7 @@ DUMMY = 2
 GHOST = 3
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _weight(r, re, ktype):
     if r >= re or r <= 0.0:
         return 0.0
@@ -37,13 +37,13 @@ def _weight(r, re, ktype):
     return 3.0 * re / (r * r * r)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def weight(r, re, ktype):
     """Kernel value: ``re/r - 1`` (ktype 0) or ``3 re/r^3`` (ktype 1) for 0 < r < re, else 0."""
     return _weight(r, re, ktype)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def cell_sort(pos, x0, z0, cell, ncx, ncz):
     """Counting sort of particles into square cells of side ``cell``.
 
@@ -77,7 +77,7 @@ def cell_sort(pos, x0, z0, cell, ncx, ncz):
     return count, order
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def neighbour_list(pos, active, x0, z0, cell, ncx, ncz, rc):
     """All pairs closer than ``rc`` by a cell-list search (cell side >= rc), CSR form.
 
@@ -132,7 +132,7 @@ def neighbour_list(pos, active, x0, z0, cell, ncx, ncz, rc):
     return counts, indices
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def number_density(pos, indptr, indices, re, ktype):
     """Particle number density ``n_i = sum_j w(|r_j - r_i|)`` (Koshizuka & Oka 1996, eq. 4).
 
@@ -151,7 +151,7 @@ def number_density(pos, indptr, indices, re, ktype):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def neighbour_asymmetry(pos, indptr, indices, re, mask):
     """Length of the weighted mean direction to the neighbours,
     ``|F_i| = |(1/n_i) sum_j w_ij (r_j - r_i)/r_ij|`` (standard weight, radius re).
@@ -182,7 +182,7 @@ def neighbour_asymmetry(pos, indptr, indices, re, mask):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def laplacian_vector(pos, vel, kind, indptr, indices, re, ktype, coef):
     """MPS Laplacian of the velocity on fluid particles,
     ``<lap u>_i = coef * sum_j K(r_ij) (u_j - u_i)`` over fluid and wall neighbours
@@ -210,7 +210,7 @@ def laplacian_vector(pos, vel, kind, indptr, indices, re, ktype, coef):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def divergence(pos, vel, kind, indptr, indices, re, coef):
     """MPS divergence ``<div u>_i = (d/n0) sum_j (u_j - u_i).(r_j - r_i) w_ij / r_ij^2``
     (Koshizuka & Oka 1996 gradient model applied to u), ``coef = d/n0``, over fluid and wall
@@ -235,7 +235,7 @@ def divergence(pos, vel, kind, indptr, indices, re, coef):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def ppe_matrix(pos, kind, surface, m, indptr, indices, re, ktype, lap_coef, diag_shift,
                dirichlet_diag):
     """Assemble the pressure Poisson matrix in CSR form over the first ``m`` particles
@@ -311,7 +311,7 @@ def ppe_matrix(pos, kind, surface, m, indptr, indices, re, ktype, lap_coef, diag
     return a_indptr, a_indices, a_data
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def neighbourhood_minimum(pos, p, kind, indptr, indices, re):
     """``p_hat_i = min(p_i, min_j p_j)`` over fluid/wall neighbours within re (Koshizuka &
     Oka 1996, used to keep the gradient model repulsive)."""
@@ -331,7 +331,7 @@ def neighbourhood_minimum(pos, p, kind, indptr, indices, re):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def pressure_gradient(pos, p, p_hat, kind, indptr, indices, re, coef, mode, maxkind):
     """Pressure gradient on fluid particles (zero elsewhere); neighbours j with
     ``kind[j] <= maxkind`` (1: fluid and wall; 2: also dummies, which then need a pressure).
@@ -376,7 +376,7 @@ def pressure_gradient(pos, p, p_hat, kind, indptr, indices, re, coef, mode, maxk
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def collision(pos, vel, kind, indptr, indices, dist, restitution):
     """Velocity change of the collision model (Koshizuka, Nobe & Oka 1998): a fluid particle i
     approaching a neighbour j closer than ``dist`` loses the approaching part of its relative
@@ -414,7 +414,7 @@ def collision(pos, vel, kind, indptr, indices, dist, restitution):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def max_displacement2(pos, ref):
     """Largest squared displacement ``max_i |pos_i - ref_i|^2`` (Verlet-list rebuild test)."""
     m = 0.0
@@ -427,7 +427,209 @@ def max_displacement2(pos, ref):
     return m
 
 
-@numba.njit(cache=True)
+# ---------------------------------------------------------------------------- pressure solve
+# An algebraic multigrid hierarchy is passed as a tuple of flat arrays (``hierarchy`` below):
+# ``(lev, a_ip, a_ix, a_dat, invd, p_ip, p_ix, p_dat, cinv)``, where row l of the int64 table
+# ``lev`` holds, for level l (0 = finest, L-1 = coarsest), ``[n_l, vec_off, a_ptr_off,
+# p_ptr_off]``: level l's CSR operator A_l is ``a_ip[a_ptr_off : a_ptr_off + n_l + 1]``
+# (absolute positions into a_ix/a_dat, column indices local to the level), its inverse
+# diagonal ``invd[vec_off : vec_off + n_l]``; the prolongation P_l (n_l x n_{l+1}) likewise in
+# p_* (levels 0..L-2; the restriction is P_l^T); ``cinv`` the (n_{L-1}, n_{L-1})
+# pseudo-inverse of the coarsest operator. Index arrays are unsigned (uint32): numba then
+# skips the negative-index test on every gather, which halves the cost of these loops. Level
+# 0's operator is not stored: the current matrix is passed in its place (the hierarchy is
+# reused over many steps while the fine matrix changes slowly).
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _gs(ip, ix, dat, invd, x, b, forward):
+    """One Gauss-Seidel sweep ``x_i += (b_i - sum_j a_ij x_j) / a_ii`` over the rows of a
+    CSR operator (forward or backward)."""
+    n = x.shape[0]
+    for k in range(n):
+        i = k if forward else n - 1 - k
+        s = 0.0
+        for q in range(ip[i], ip[i + 1]):
+            s += dat[q] * x[ix[q]]
+        x[i] += (b[i] - s) * invd[i]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _restrict(ip, ix, dat, x, b, p_ip, p_ix, p_dat, bc):
+    """Coarse right-hand side ``b_c = P^T (b - A x)``, the residual scattered row by row."""
+    bc[:] = 0.0
+    for i in range(x.shape[0]):
+        t = b[i]
+        for u in range(ip[i], ip[i + 1]):
+            t -= dat[u] * x[ix[u]]
+        for q in range(p_ip[i], p_ip[i + 1]):
+            bc[p_ix[q]] += p_dat[q] * t
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _prolong(p_ip, p_ix, p_dat, xc, x):
+    """``x += P x_c``."""
+    for i in range(x.shape[0]):
+        s = 0.0
+        for q in range(p_ip[i], p_ip[i + 1]):
+            s += p_dat[q] * xc[p_ix[q]]
+        x[i] += s
+
+
+@numba.njit(cache=True, error_model="numpy")
+def amg_vcycle(f_ip, f_ix, f_dat, f_invd, hierarchy, rhs, out, xw, bw):
+    """One V-cycle of the multigrid preconditioner, ``out = M^-1 rhs``, zero initial guess.
+
+    On every level but the coarsest: symmetric Gauss-Seidel (a forward then a backward
+    sweep) before and after the coarse-grid correction; the residual is restricted with
+    ``P_l^T``, the correction prolongated with P_l; the coarsest level is solved with its
+    pseudo-inverse. Pre- and post-smoother are adjoint, so M is symmetric (the cycle of
+    pyamg's smoothed-aggregation solver; Vanek, Mandel & Brezina 1996). The finest operator
+    is ``(f_ip, f_ix, f_dat)`` (uint32 index arrays) with inverse diagonal ``f_invd``; ``xw``,
+    ``bw`` are work vectors of the total length of all levels.
+    """
+    lev, a_ip, a_ix, a_dat, invd, p_ip, p_ix, p_dat, cinv = hierarchy
+    nl = lev.shape[0]
+    n0 = lev[0, 0]
+    xw[:] = 0.0
+    bw[:n0] = rhs
+    for lv in range(nl - 1):
+        n = lev[lv, 0]
+        vo = lev[lv, 1]
+        vc = lev[lv + 1, 1]
+        nc = lev[lv + 1, 0]
+        po = lev[lv, 3]
+        x = xw[vo:vo + n]
+        b = bw[vo:vo + n]
+        pip = p_ip[po:po + n + 1]
+        if lv == 0:
+            _gs(f_ip, f_ix, f_dat, f_invd, x, b, True)
+            _gs(f_ip, f_ix, f_dat, f_invd, x, b, False)
+            _restrict(f_ip, f_ix, f_dat, x, b, pip, p_ix, p_dat, bw[vc:vc + nc])
+        else:
+            ip = a_ip[lev[lv, 2]:lev[lv, 2] + n + 1]
+            dv = invd[vo:vo + n]
+            _gs(ip, a_ix, a_dat, dv, x, b, True)
+            _gs(ip, a_ix, a_dat, dv, x, b, False)
+            _restrict(ip, a_ix, a_dat, x, b, pip, p_ix, p_dat, bw[vc:vc + nc])
+    n = lev[nl - 1, 0]
+    vo = lev[nl - 1, 1]
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += cinv[i, j] * bw[vo + j]
+        xw[vo + i] = s
+    for lv in range(nl - 2, -1, -1):
+        n = lev[lv, 0]
+        vo = lev[lv, 1]
+        vc = lev[lv + 1, 1]
+        nc = lev[lv + 1, 0]
+        po = lev[lv, 3]
+        x = xw[vo:vo + n]
+        b = bw[vo:vo + n]
+        _prolong(p_ip[po:po + n + 1], p_ix, p_dat, xw[vc:vc + nc], x)
+        if lv == 0:
+            _gs(f_ip, f_ix, f_dat, f_invd, x, b, True)
+            _gs(f_ip, f_ix, f_dat, f_invd, x, b, False)
+        else:
+            ip = a_ip[lev[lv, 2]:lev[lv, 2] + n + 1]
+            dv = invd[vo:vo + n]
+            _gs(ip, a_ix, a_dat, dv, x, b, True)
+            _gs(ip, a_ix, a_dat, dv, x, b, False)
+    out[:] = xw[:n0]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _spmv(ip, ix, dat, x, out):
+    for i in range(out.shape[0]):
+        s = 0.0
+        for q in range(ip[i], ip[i + 1]):
+            s += dat[q] * x[ix[q]]
+        out[i] = s
+
+
+@numba.njit(cache=True, error_model="numpy")
+def amg_pcg(a_ip, a_ix, a_dat, b, x0, rtol, maxiter, hierarchy):
+    """Preconditioned conjugate gradients for the SPD system ``A x = b`` (Hestenes & Stiefel
+    1952) with the multigrid V-cycle :func:`amg_vcycle` as preconditioner, from ``x0``;
+    ``A`` in CSR form with uint32 index arrays.
+
+    Stops when the recursively updated residual satisfies ``|r| <= rtol |b|`` or after
+    ``maxiter`` iterations (scipy's criterion).
+
+    Returns
+    -------
+    x (n,), iterations, true relative residual ``|b - A x| / |b|`` (0 if b = 0, x = 0),
+    converged (bool).
+    """
+    n = b.shape[0]
+    lev = hierarchy[0]
+    last = lev.shape[0] - 1
+    ntot = lev[last, 1] + lev[last, 0]
+    xw = np.zeros(ntot)
+    bw = np.zeros(ntot)
+    invd = np.empty(n)
+    for i in range(n):
+        d = 0.0
+        for q in range(a_ip[i], a_ip[i + 1]):
+            if a_ix[q] == i:
+                d += a_dat[q]
+        invd[i] = 1.0 / d
+    bnorm = 0.0
+    for i in range(n):
+        bnorm += b[i] * b[i]
+    bnorm = np.sqrt(bnorm)
+    if bnorm == 0.0:
+        return np.zeros(n), 0, 0.0, True
+    x = x0.copy()
+    r = np.empty(n)
+    _spmv(a_ip, a_ix, a_dat, x, r)
+    rr = 0.0
+    for i in range(n):
+        r[i] = b[i] - r[i]
+        rr += r[i] * r[i]
+    it = 0
+    converged = np.sqrt(rr) <= rtol * bnorm
+    if not converged:
+        z = np.empty(n)
+        q = np.empty(n)
+        amg_vcycle(a_ip, a_ix, a_dat, invd, hierarchy, r, z, xw, bw)
+        p = z.copy()
+        rz = 0.0
+        for i in range(n):
+            rz += r[i] * z[i]
+        while it < maxiter:
+            it += 1
+            _spmv(a_ip, a_ix, a_dat, p, q)
+            pq = 0.0
+            for i in range(n):
+                pq += p[i] * q[i]
+            alpha = rz / pq
+            rr = 0.0
+            for i in range(n):
+                x[i] += alpha * p[i]
+                r[i] -= alpha * q[i]
+                rr += r[i] * r[i]
+            if np.sqrt(rr) <= rtol * bnorm:
+                converged = True
+                break
+            amg_vcycle(a_ip, a_ix, a_dat, invd, hierarchy, r, z, xw, bw)
+            rz_new = 0.0
+            for i in range(n):
+                rz_new += r[i] * z[i]
+            beta = rz_new / rz
+            rz = rz_new
+            for i in range(n):
+                p[i] = z[i] + beta * p[i]
+    _spmv(a_ip, a_ix, a_dat, x, r)
+    res = 0.0
+    for i in range(n):
+        t = b[i] - r[i]
+        res += t * t
+    return x, it, np.sqrt(res) / bnorm, converged
+
+
+@numba.njit(cache=True, error_model="numpy")
 def shifting(pos, kind, mask, indptr, indices, re, coef, dp):
     """Particle shifting (after Xu, Stansby & Laurence 2009, JCP 228:6703; Khayyer, Gotoh &
     Shimizu 2017, JCP 332:236): a displacement away from crowded neighbours,
@@ -463,7 +665,7 @@ def shifting(pos, kind, mask, indptr, indices, re, coef, dp):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def short_range_repulsion(pos, p, p_hat, kind, indptr, indices, rs, coef, p_floor, maxkind):
     """Short-range stabiliser of the pressure gradient (gradient ``"stabilised"``), on fluid
     particles (zero elsewhere):
@@ -504,7 +706,7 @@ def short_range_repulsion(pos, p, p_hat, kind, indptr, indices, rs, coef, p_floo
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def surface_normal(pos, kind, indptr, indices, re, mask):
     """Outward unit normal of a free-surface particle, ``-F_i / |F_i|`` with
     ``F_i = sum_j w_ij (r_j - r_i)/r_ij`` over non-ghost neighbours within re (the direction of

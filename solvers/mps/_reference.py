@@ -167,3 +167,76 @@ def surface_normal(pos, kind, indptr, indices, re, mask):
     out = np.where(a[:, None] > 0, -f / np.where(a > 0, a, 1.0)[:, None], 0.0)
     out[~mask] = 0.0
     return out
+
+
+def _level_matrices(hierarchy):
+    """scipy matrices (A_l for l >= 1, P_l) and vector slices of a packed hierarchy."""
+    lev, a_ip, a_ix, a_dat, invd, p_ip, p_ix, p_dat, cinv = hierarchy
+    nl = lev.shape[0]
+    a_mats, p_mats = [None], []
+    for k in range(nl):
+        n, vo, ao, po = (int(v) for v in lev[k])
+        if k > 0:
+            ip = a_ip[ao:ao + n + 1].astype(np.int64)
+            a_mats.append(sp.csr_matrix((a_dat[ip[0]:ip[-1]], a_ix[ip[0]:ip[-1]], ip - ip[0]),
+                                        shape=(n, n)))
+        if k < nl - 1:
+            nc = int(lev[k + 1, 0])
+            ip = p_ip[po:po + n + 1].astype(np.int64)
+            p_mats.append(sp.csr_matrix((p_dat[ip[0]:ip[-1]], p_ix[ip[0]:ip[-1]], ip - ip[0]),
+                                        shape=(n, nc)))
+    return a_mats, p_mats, cinv
+
+
+def _sym_gs(a, x, b):
+    """Forward then backward Gauss-Seidel sweep in matrix form:
+    ``(D + L) x' = b - U x``, then ``(D + U) x'' = b - L x'``."""
+    lo = sp.tril(a, 0, format="csr")
+    up = sp.triu(a, 1, format="csr")
+    x = sp.linalg.spsolve_triangular(lo, b - up @ x, lower=True)
+    lo1 = sp.tril(a, -1, format="csr")
+    up0 = sp.triu(a, 0, format="csr")
+    return sp.linalg.spsolve_triangular(up0, b - lo1 @ x, lower=False)
+
+
+def amg_vcycle(f_ip, f_ix, f_dat, f_invd, hierarchy, rhs, out, xw, bw):
+    """Recursive V-cycle with scipy matrices; writes ``out`` like the kernel."""
+    import scipy.sparse.linalg  # noqa: F401  (sp.linalg)
+    a_mats, p_mats, cinv = _level_matrices(hierarchy)
+    n0 = rhs.shape[0]
+    a_mats[0] = sp.csr_matrix((f_dat, f_ix.astype(np.int64), f_ip.astype(np.int64)),
+                              shape=(n0, n0))
+
+    def cycle(k, b):
+        if k == len(a_mats) - 1:
+            return cinv @ b
+        a = a_mats[k]
+        x = _sym_gs(a, np.zeros_like(b), b)
+        x = x + p_mats[k] @ cycle(k + 1, p_mats[k].T @ (b - a @ x))
+        return _sym_gs(a, x, b)
+
+    out[:] = cycle(0, np.asarray(rhs, dtype=float))
+
+
+def amg_pcg(a_ip, a_ix, a_dat, b, x0, rtol, maxiter, hierarchy):
+    """scipy's CG with the twin V-cycle as preconditioner."""
+    import scipy.sparse.linalg as spla
+    n = b.shape[0]
+    a = sp.csr_matrix((a_dat, a_ix.astype(np.int64), a_ip.astype(np.int64)), shape=(n, n))
+    bnorm = np.linalg.norm(b)
+    if bnorm == 0.0:
+        return np.zeros(n), 0, 0.0, True
+
+    def prec(r):
+        z = np.empty(n)
+        amg_vcycle(a_ip, a_ix, a_dat, None, hierarchy, r, z, None, None)
+        return z
+
+    count = [0]
+
+    def cb(_xk):
+        count[0] += 1
+
+    x, info = spla.cg(a, b, x0=x0, rtol=rtol, atol=0.0, maxiter=maxiter,
+                      M=spla.LinearOperator((n, n), matvec=prec), callback=cb)
+    return x, count[0], float(np.linalg.norm(b - a @ x) / bnorm), info == 0

@@ -1,5 +1,12 @@
 """Solution of the MPS pressure Poisson system: conjugate gradients preconditioned by a
-smoothed-aggregation algebraic multigrid hierarchy (pyamg) that is reused over several steps.
+smoothed-aggregation algebraic multigrid hierarchy (pyamg's set-up) that is reused over several
+steps.
+
+Two engines: ``"numba"`` (default) runs CG and the V-cycle in compiled code
+(:func:`_kernels.amg_pcg`, the hierarchy packed into flat arrays by :func:`pack_hierarchy`),
+smoothing on the current matrix; ``"scipy"`` is the reference: ``scipy.sparse.linalg.cg``
+with pyamg's own V-cycle (which smooths with the matrix the hierarchy was built from). Both
+stop at the same relative residual, so their pressures agree to the solver tolerance.
 
 The system has one row per fluid or wall particle in a fixed order (free-surface rows are
 identity rows), so its size only changes when particles are added or removed and an old
@@ -15,6 +22,49 @@ import numpy as np
 import pyamg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+
+from . import _kernels as K
+
+
+def pack_hierarchy(ml) -> tuple:
+    """The levels of a pyamg multilevel solver as the flat arrays of
+    :func:`solvers.mps._kernels.amg_vcycle` (operators of levels >= 1, their inverse
+    diagonals, the prolongations, the pseudo-inverse of the coarsest operator)."""
+    levels = ml.levels
+    nl = len(levels)
+    lev = np.zeros((nl, 4), np.int64)
+    a_ip, a_ix, a_dat, invd, p_ip, p_ix, p_dat = [], [], [], [], [], [], []
+    vo = ao = po = anz = pnz = 0
+    for k, lv in enumerate(levels):
+        n = lv.A.shape[0]
+        lev[k, :] = (n, vo, ao, po)
+        vo += n
+        if k > 0:
+            a = sp.csr_matrix(lv.A)
+            a.sort_indices()
+            a_ip.append(a.indptr.astype(np.int64) + anz)
+            a_ix.append(a.indices)
+            a_dat.append(a.data.astype(float))
+            invd.append(1.0 / a.diagonal())
+            anz += a.nnz
+            ao += n + 1
+        else:
+            invd.append(np.zeros(n))
+        if k < nl - 1:
+            pm = sp.csr_matrix(lv.P)
+            p_ip.append(pm.indptr.astype(np.int64) + pnz)
+            p_ix.append(pm.indices)
+            p_dat.append(pm.data.astype(float))
+            pnz += pm.nnz
+            po += n + 1
+
+    def cat(xs, dt):
+        return np.ascontiguousarray(np.concatenate(xs).astype(dt)) if xs else np.zeros(0, dt)
+
+    cinv = np.ascontiguousarray(np.linalg.pinv(levels[-1].A.toarray()))
+    return (lev, cat(a_ip, np.uint32), cat(a_ix, np.uint32), cat(a_dat, float),
+            cat(invd, float), cat(p_ip, np.uint32), cat(p_ix, np.uint32), cat(p_dat, float),
+            cinv)
 
 
 @dataclass
@@ -34,12 +84,21 @@ class PressureSolver:
     maxiter : CG iteration limit; not converged by then is reported (``converged = False``).
     reuse_steps : rebuild the hierarchy after this many solves (or when the iteration count
         doubles relative to the solve right after the last rebuild).
+    theta : strength-of-connection threshold of the aggregation (pyamg's ``'symmetric'``
+        measure, ``|a_ij| >= theta sqrt(a_ii a_jj)``); 0 aggregates over every connection.
+    engine : ``"numba"`` or ``"scipy"`` (the reference), see the module docstring.
     """
 
-    def __init__(self, rtol: float = 1e-8, maxiter: int = 500, reuse_steps: int = 20) -> None:
+    def __init__(self, rtol: float = 1e-8, maxiter: int = 500, reuse_steps: int = 20,
+                 theta: float = 0.0, engine: str = "numba") -> None:
+        if engine not in ("numba", "scipy"):
+            raise ValueError(f"engine must be 'numba' or 'scipy', got {engine!r}")
         self.rtol = rtol
         self.maxiter = maxiter
         self.reuse_steps = reuse_steps
+        self.theta = theta
+        self.engine = engine
+        self._packed = None
         self._ml = None
         self._M = None
         self._age = 0
@@ -50,6 +109,7 @@ class PressureSolver:
     def reset(self) -> None:
         self._ml = None
         self._M = None
+        self._packed = None
         self._basis = None
 
     def state(self) -> dict:
@@ -82,11 +142,16 @@ class PressureSolver:
         saved = np.random.get_state()  # noqa: NPY002 (pyamg uses the legacy generator)
         np.random.seed(20070805)  # noqa: NPY002
         try:
-            self._ml = pyamg.smoothed_aggregation_solver(a, symmetry="symmetric",
-                                                         max_coarse=200)
+            self._ml = pyamg.smoothed_aggregation_solver(
+                a, symmetry="symmetric", max_coarse=200,
+                strength=("symmetric", {"theta": self.theta}))
         finally:
             np.random.set_state(saved)  # noqa: NPY002
-        self._M = self._ml.aspreconditioner(cycle="V")
+        if self.engine == "numba":
+            self._packed = pack_hierarchy(self._ml)
+            self._M = self._packed
+        else:
+            self._M = self._ml.aspreconditioner(cycle="V")
         self._age = 0
         self._size = a.shape[0]
         self._base_iters = None
@@ -100,6 +165,8 @@ class PressureSolver:
         bnorm = float(np.linalg.norm(b))
         if bnorm == 0.0:
             return np.zeros_like(b), SolveInfo(0, 0.0, True, rebuilt)
+        if self.engine == "numba":
+            return self._solve_numba(a, b, x0, rebuilt)
         count = [0]
 
         def cb(_xk):
@@ -120,3 +187,24 @@ class PressureSolver:
             self._age = self.reuse_steps   # rebuild next time
         res = float(np.linalg.norm(b - a @ x)) / bnorm
         return x, SolveInfo(count[0], res, info == 0, rebuilt)
+
+    def _solve_numba(self, a: sp.csr_matrix, b: np.ndarray, x0: np.ndarray,
+                     rebuilt: bool) -> tuple[np.ndarray, SolveInfo]:
+        # the CSR arrays viewed as unsigned (same bits; the kernels' gathers run faster)
+        ip = a.indptr.astype(np.int32, copy=False).view(np.uint32)
+        ix = a.indices.astype(np.int32, copy=False).view(np.uint32)
+        dat = np.ascontiguousarray(a.data, dtype=float)
+        b = np.ascontiguousarray(b, dtype=float)
+        x0 = np.ascontiguousarray(x0, dtype=float)
+        x, it, res, ok = K.amg_pcg(ip, ix, dat, b, x0, self.rtol, self.maxiter, self._packed)
+        if not ok and not rebuilt:
+            self._rebuild(a)
+            rebuilt = True
+            x, it, res, ok = K.amg_pcg(ip, ix, dat, b, x0, self.rtol, self.maxiter,
+                                       self._packed)
+        self._age += 1
+        if rebuilt:
+            self._base_iters = max(int(it), 1)
+        elif self._base_iters is not None and it > 2 * self._base_iters + 2:
+            self._age = self.reuse_steps   # rebuild next time
+        return x, SolveInfo(int(it), float(res), bool(ok), rebuilt)

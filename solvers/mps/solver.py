@@ -161,6 +161,10 @@ class Settings:
     cg_maxiter: int = param(300, doc="CG iteration limit (not converged: SolverDiverged)", gt=0)
     amg_reuse: int = param(100, doc="reuse the AMG hierarchy over this many solves (rebuilt "
                           "earlier when the CG iteration count doubles)", gt=0)
+    amg_strength: float = param(0.05, doc="strength-of-connection threshold of the AMG "
+                                "aggregation (|a_ij| >= theta sqrt(a_ii a_jj)); 0.05 halved "
+                                "the CG iterations against 0 (solvers/mps/README.md, "
+                                "throughput)", ge=0, lt=1)
     skin: float = param(0.3, doc="Verlet skin of the neighbour list, in dp", ge=0)
     tank: TankSettings = param(TankSettings(), doc="tank geometry")
     wavemaker: WavemakerSettings = param(WavemakerSettings(), doc="wavemaker")
@@ -210,9 +214,13 @@ class MPSSolver(Solver):
     Settings = Settings
     version = "0.1"
 
-    def __init__(self, settings: Settings, name: str = "mps") -> None:
+    def __init__(self, settings: Settings, name: str = "mps", reference: bool = False) -> None:
         super().__init__(settings, name)
         s = settings
+        # reference=True: the slow reference path (scipy CG with pyamg's V-cycle, strength
+        # threshold 0, every kernel on the full Verlet list), kept for the test that the fast
+        # path agrees with it
+        self.reference = bool(reference)
         self.lownoise = s.formulation == "lownoise"
         pick = lambda v, plain, low: (low if self.lownoise else plain) if v == "auto" else v
         self.grad_mode = {"plain": 0, "symmetric": 1, "offset": 2, "stabilised": 3}[
@@ -288,7 +296,12 @@ class MPSSolver(Solver):
         self.cell = self.rc
         self.ncx = int(math.ceil((self.box[1] - self.box[0]) / self.cell)) + 1
         self.ncz = int(math.ceil((self.box[3] - self.box[2]) / self.cell)) + 1
-        self.psolver = PressureSolver(s.cg_rtol, s.cg_maxiter, s.amg_reuse)
+        if self.reference:
+            self.psolver = PressureSolver(s.cg_rtol, s.cg_maxiter, s.amg_reuse, theta=0.0,
+                                          engine="scipy")
+        else:
+            self.psolver = PressureSolver(s.cg_rtol, s.cg_maxiter, s.amg_reuse,
+                                          theta=s.amg_strength, engine="numba")
         self._nl = None
         self._nl_pos = None
         self._asym_flat = self._flat_surface_asymmetry()

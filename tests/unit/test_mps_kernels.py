@@ -171,3 +171,55 @@ def test_surface_normal(cloud):
     np.testing.assert_allclose(a, R.surface_normal(*args), rtol=1e-10, atol=1e-12)
     nz = np.hypot(a[:, 0], a[:, 1])
     assert np.allclose(nz[mask & (nz > 0)], 1.0) and np.all(nz[~mask] == 0)
+
+
+@pytest.fixture(scope="module")
+def ppe_system(cloud):
+    """A PPE matrix of the perturbed cloud, its packed AMG hierarchy and a right-hand side."""
+    import pyamg
+    import scipy.sparse as sp
+
+    from solvers.mps.pressure import pack_hierarchy
+    c = cloud
+    ip, ix, dat = K.ppe_matrix(c["pos"], c["kind"], c["surface"], c["m"], *c["nl"], 3.1 * DP,
+                               1, 2.5, 1e-3, 7.0)
+    a = sp.csr_matrix((dat, ix, ip))
+    np.random.seed(1)  # noqa: NPY002 (pyamg's set-up draws from the legacy generator)
+    ml = pyamg.smoothed_aggregation_solver(a, symmetry="symmetric", max_coarse=10,
+                                           strength=("symmetric", {"theta": 0.05}))
+    assert len(ml.levels) >= 3    # the cycle visits an intermediate level
+    h = pack_hierarchy(ml)
+    b = np.random.default_rng(2).normal(size=a.shape[0])
+    return a, h, b
+
+
+def test_amg_vcycle(ppe_system):
+    a, h, b = ppe_system
+    u = (a.indptr.view(np.uint32), a.indices.view(np.uint32), a.data)
+    ntot = int(h[0][-1, 1] + h[0][-1, 0])
+    x1 = np.empty_like(b)
+    x2 = np.empty_like(b)
+    K.amg_vcycle(*u, 1.0 / a.diagonal(), h, b, x1, np.zeros(ntot), np.zeros(ntot))
+    R.amg_vcycle(*u, None, h, b, x2, None, None)
+    np.testing.assert_allclose(x1, x2, rtol=1e-10, atol=1e-12 * np.abs(x2).max())
+    # symmetric preconditioner: y.M x = x.M y
+    y = np.random.default_rng(3).normal(size=b.size)
+    my = np.empty_like(b)
+    K.amg_vcycle(*u, 1.0 / a.diagonal(), h, y, my, np.zeros(ntot), np.zeros(ntot))
+    assert abs(y @ x1 - b @ my) < 1e-10 * abs(y @ x1)
+
+
+def test_amg_pcg(ppe_system):
+    import scipy.sparse.linalg as spla
+    a, h, b = ppe_system
+    u = (a.indptr.view(np.uint32), a.indices.view(np.uint32), a.data)
+    x0 = np.zeros_like(b)
+    x1, it1, res1, ok1 = K.amg_pcg(*u, b, x0, 1e-8, 200, h)
+    x2, it2, res2, ok2 = R.amg_pcg(*u, b, x0, 1e-8, 200, h)
+    assert ok1 and ok2 and res1 < 1e-8 and abs(it1 - it2) <= 1 and it1 > 2
+    exact = spla.spsolve(a.tocsc(), b)
+    np.testing.assert_allclose(x1, exact, rtol=0, atol=1e-6 * np.abs(exact).max())
+    np.testing.assert_allclose(x1, x2, rtol=0, atol=1e-7 * np.abs(exact).max())
+    # a solve that cannot reach the tolerance reports it
+    _, it, res, ok = K.amg_pcg(*u, b, x0, 1e-14, 1, h)
+    assert not ok and it == 1 and res > 1e-14
