@@ -85,21 +85,23 @@ def neighbour_list(pos, active, x0, z0, cell, ncx, ncz, rc):
 
     Returns
     -------
-    indptr : (n+1,) int64; indices : (nnz,) int64 — neighbours of each particle in increasing
-    order of cell then of index (self excluded).
+    indptr : (n+1,) uint32; indices : (nnz,) uint32 — neighbours of each particle in
+    increasing order of cell then of index (self excluded). Unsigned, so that the kernels'
+    gathers ``pos[indices[k]]`` skip numba's negative-index test (about half the cost of a
+    pair loop).
     """
     n = pos.shape[0]
     start, order = cell_sort(pos, x0, z0, cell, ncx, ncz)
     rc2 = rc * rc
-    counts = np.zeros(n + 1, np.int64)
+    counts = np.zeros(n + 1, np.uint32)
     for sweep in range(2):
         if sweep == 1:
             for i in range(n):
                 counts[i + 1] += counts[i]
-            indices = np.empty(counts[n], np.int64)
+            indices = np.empty(counts[n], np.uint32)
             fill = counts[:-1].copy()
         else:
-            indices = np.empty(0, np.int64)
+            indices = np.empty(0, np.uint32)
             fill = counts[:-1].copy()
         for i in range(n):
             if not active[i]:
@@ -130,6 +132,47 @@ def neighbour_list(pos, active, x0, z0, cell, ncx, ncz, rc):
                                 indices[fill[i]] = j
                                 fill[i] += 1
     return counts, indices
+
+
+@numba.njit(cache=True, error_model="numpy")
+def split_neighbour_list(pos, indptr, indices, r1, r2):
+    """The pairs of a neighbour list that are closer than ``r1`` and than ``r2`` at the
+    current positions (two CSR sub-lists, each row in the order of the full list).
+
+    A kernel of radius re <= r1 (or r2) gives bit for bit the same result on the sub-list as
+    on the full list: the pairs dropped are those its own test ``r < re`` drops (the test here
+    is ``r^2 < r1^2 (1 + 1e-12)``, looser). On the lattice of the MPS step, 2.1 dp keeps 12 of
+    the 34 pairs per particle of the 3.1 dp + skin list, 3.1 dp keeps 28.
+
+    Returns
+    -------
+    indptr1, indices1, indptr2, indices2 : uint32 arrays.
+    """
+    n = pos.shape[0]
+    c1 = r1 * r1 * (1.0 + 1e-12)
+    c2 = r2 * r2 * (1.0 + 1e-12)
+    nnz = indices.shape[0]
+    ip1 = np.zeros(n + 1, np.uint32)
+    ip2 = np.zeros(n + 1, np.uint32)
+    ix1 = np.empty(nnz, np.uint32)
+    ix2 = np.empty(nnz, np.uint32)
+    q1 = 0
+    q2 = 0
+    for i in range(n):
+        xi = pos[i, 0]
+        zi = pos[i, 1]
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            dx = pos[j, 0] - xi
+            dz = pos[j, 1] - zi
+            d2 = dx * dx + dz * dz
+            ix1[q1] = j          # written always, kept only if close: no branch to mispredict
+            ix2[q2] = j
+            q1 += d2 < c1
+            q2 += d2 < c2
+        ip1[i + 1] = q1
+        ip2[i + 1] = q2
+    return ip1, ix1[:q1], ip2, ix2[:q2]
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -32,9 +32,19 @@ def neighbour_list(pos, active, x0, z0, cell, ncx, ncz, rc):
     return indptr, indices
 
 
+def split_neighbour_list(pos, indptr, indices, r1, r2):
+    i, j, d, r = _pairs(pos, indptr, indices)
+    out = []
+    for rr in (r1, r2):
+        ok = r * r < rr * rr * (1.0 + 1e-12)
+        ip = np.concatenate([[0], np.cumsum(np.bincount(i[ok], minlength=pos.shape[0]))])
+        out += [ip.astype(np.uint32), j[ok].astype(np.uint32)]
+    return tuple(out)
+
+
 def _pairs(pos, indptr, indices):
-    i = np.repeat(np.arange(pos.shape[0]), np.diff(indptr))
-    j = np.asarray(indices)
+    i = np.repeat(np.arange(pos.shape[0]), np.diff(np.asarray(indptr, dtype=np.int64)))
+    j = np.asarray(indices, dtype=np.int64)
     d = pos[j] - pos[i]
     r = np.sqrt((d**2).sum(1))
     return i, j, d, r

@@ -98,6 +98,7 @@ class PressureSolver:
         self.reuse_steps = reuse_steps
         self.theta = theta
         self.engine = engine
+        self.rebuilds = 0
         self._packed = None
         self._ml = None
         self._M = None
@@ -133,7 +134,13 @@ class PressureSolver:
         b = int(st["amg_base_iters"])
         self._base_iters = None if b < 0 else b
 
+    def _amg_matrix(self) -> sp.csr_matrix:
+        """The matrix the current hierarchy was built from."""
+        ip, ix, dat = self._basis
+        return sp.csr_matrix((dat.copy(), ix.copy(), ip.copy()), shape=(ip.size - 1,) * 2)
+
     def _rebuild(self, a: sp.csr_matrix) -> None:
+        self.rebuilds += 1
         self._basis = (a.indptr.copy(), a.indices.copy(), a.data.copy())
         # pyamg estimates spectral radii from a random start vector drawn from numpy's global
         # generator: seed it for the set-up (and put the caller's state back), so that the same

@@ -241,6 +241,8 @@ class MPSSolver(Solver):
         self.lap_coef = 4.0 / (n0_l * lam_l)
         self.grad_coef = 2.0 / self.n0
         self.timings: dict[str, float] = {}
+        self.cpu_timings: dict[str, float] = {}
+        self._cpu_tic = 0.0
         self.last_solve = None
 
     # ------------------------------------------------------------------ set-up
@@ -311,7 +313,8 @@ class MPSSolver(Solver):
         fl = self.kind <= K.WALL
         self.p[fl] = np.maximum(s.rho * s.g * (t.water_level - self.pos[fl, 1]), 0.0)
         self._refresh_neighbours(force=True)
-        self.ndens = K.number_density(self.pos, *self._nl, self.re_n, 0)
+        self._split_neighbours()
+        self.ndens = K.number_density(self.pos, *self._nl_n, self.re_n, 0)
         self._detect_surface()
 
     def _dummy_parents(self) -> None:
@@ -353,6 +356,20 @@ class MPSSolver(Solver):
                                     self.ncx, self.ncz, self.rc)
         self._nl_pos = self.pos.copy()
         self.rebuilds = getattr(self, "rebuilds", 0) + 1
+
+    def _split_neighbours(self) -> None:
+        """Sub-lists of the Verlet list at the current positions: ``_nl_n`` the pairs within
+        re_n (number density, divergence, gradient, surface), ``_nl_lap`` those within re_lap
+        (PPE matrix). Kernels give bit for bit the same results on them as on the full list
+        (``K.split_neighbour_list``) at a third of the pairs for re_n; the reference path uses
+        the full list. Valid until the positions change."""
+        if self.reference:
+            self._nl_n = self._nl_lap = self._nl
+            return
+        ip1, ix1, ip2, ix2 = K.split_neighbour_list(self.pos, *self._nl, self.re_n,
+                                                    self.re_lap)
+        self._nl_n = (ip1, ix1)
+        self._nl_lap = (ip2, ix2)
 
     def _wall_motion(self, t: float):
         """Translation (sx, sz), rotation theta about the pivot, and their rates, of the
@@ -424,7 +441,7 @@ class MPSSolver(Solver):
         cand = low & ~very_low
         surf = very_low.copy()
         if np.any(cand):
-            asym = K.neighbour_asymmetry(self.pos, *self._nl, self.re_n, cand)
+            asym = K.neighbour_asymmetry(self.pos, *self._nl_n, self.re_n, cand)
             surf |= cand & (asym > s.asymmetry)
         surf &= self.kind <= K.WALL
         self.surface = surf
@@ -455,13 +472,20 @@ class MPSSolver(Solver):
             raise
 
     def _tick(self, key: str, t0: float) -> float:
+        """Add the wall time since t0 to stage ``key`` (``timings``), and the process CPU
+        time since the last tick to ``cpu_timings`` (on a shared machine the CPU time is the
+        steadier figure)."""
         t1 = _time.perf_counter()
+        c1 = _time.process_time()
         self.timings[key] = self.timings.get(key, 0.0) + (t1 - t0)
+        self.cpu_timings[key] = self.cpu_timings.get(key, 0.0) + (c1 - self._cpu_tic)
+        self._cpu_tic = c1
         return t1
 
     def _step(self, dt: float) -> None:
         s = self.settings
         tic = _time.perf_counter()
+        self._cpu_tic = _time.process_time()
         fl = self.kind == K.FLUID
         t_new = self.time + dt
         if not (np.isfinite(self.pos).all() and np.isfinite(self.vel).all()):
@@ -490,19 +514,21 @@ class MPSSolver(Solver):
             self.vel += dv
             self.pos += dt * dv
         tic = self._tick("collision", tic)
-        # 2. number density and free surface at r*
-        self.ndens = K.number_density(self.pos, *self._nl, self.re_n, 0)
+        # 2. number density and free surface at r* (positions fixed until the correction)
+        self._split_neighbours()
+        tic = self._tick("neighbours", tic)
+        self.ndens = K.number_density(self.pos, *self._nl_n, self.re_n, 0)
         self._detect_surface()
         tic = self._tick("surface", tic)
         # 3. pressure Poisson equation
         m = self.m
-        a_ip, a_ix, a_dat = K.ppe_matrix(self.pos, self.kind, self.surface, m, *self._nl,
+        a_ip, a_ix, a_dat = K.ppe_matrix(self.pos, self.kind, self.surface, m, *self._nl_lap,
                                          self.re_lap, self.ktype_lap, dt * dt * self.lap_coef,
                                          s.alpha * s.rho, dt * dt * self.lap_coef * self.n0_lap)
         a = sp.csr_matrix((a_dat, a_ix, a_ip), shape=(m, m))
         rel = (self.ndens[:m] - self.n0) / self.n0
         if self.mixed_source:
-            div = K.divergence(self.pos, self.vel, self.kind, *self._nl, self.re_n,
+            div = K.divergence(self.pos, self.vel, self.kind, *self._nl_n, self.re_n,
                                self.grad_coef)[:m]
             b = -s.rho * dt * div + s.gamma_mixed * s.rho * rel
         else:
@@ -527,7 +553,7 @@ class MPSSolver(Solver):
         # 4. pressure-gradient correction
         if self.grad_mode > 0:
             self._dummy_pressure()
-        phat = K.neighbourhood_minimum(self.pos, self.p, self.kind, *self._nl, self.re_n)
+        phat = K.neighbourhood_minimum(self.pos, self.p, self.kind, *self._nl_n, self.re_n)
         grad = self._gradient(phat)
         du = -(dt / s.rho) * grad[fl]
         self.vel[fl] += du
@@ -548,19 +574,19 @@ class MPSSolver(Solver):
         s = self.settings
         maxkind = K.DUMMY if self.grad_mode > 0 else K.WALL
         if self.grad_mode < 3:
-            return K.pressure_gradient(self.pos, self.p, phat, self.kind, *self._nl, self.re_n,
+            return K.pressure_gradient(self.pos, self.p, phat, self.kind, *self._nl_n, self.re_n,
                                        self.grad_coef, self.grad_mode, maxkind)
         # 'stabilised': (p_j - p_i) over re_n (exact for a linear field on a full
         # neighbourhood) + short-range repulsion below dp
-        grad = K.pressure_gradient(self.pos, self.p, self.p, self.kind, *self._nl, self.re_n,
+        grad = K.pressure_gradient(self.pos, self.p, self.p, self.kind, *self._nl_n, self.re_n,
                                    self.grad_coef, 0, maxkind)
         grad += s.repulsion * K.short_range_repulsion(
-            self.pos, self.p, phat, self.kind, *self._nl, s.dp, self.grad_coef,
+            self.pos, self.p, phat, self.kind, *self._nl_n, s.dp, self.grad_coef,
             s.repulsion_floor * s.rho * s.g * s.dp, maxkind)
         if s.surface_gradient:
             sf = self.surface & (self.kind == K.FLUID)
             if np.any(sf):
-                nrm = K.surface_normal(self.pos, self.kind, *self._nl, self.re_n, sf)[sf]
+                nrm = K.surface_normal(self.pos, self.kind, *self._nl_n, self.re_n, sf)[sf]
                 gn = (grad[sf] * nrm).sum(1)
                 grad[sf] += gn[:, None] * nrm
         return grad

@@ -223,3 +223,37 @@ def test_amg_pcg(ppe_system):
     # a solve that cannot reach the tolerance reports it
     _, it, res, ok = K.amg_pcg(*u, b, x0, 1e-14, 1, h)
     assert not ok and it == 1 and res > 1e-14
+
+
+def test_split_neighbour_list_gives_the_same_kernels_bit_for_bit(cloud):
+    """The sub-lists within re_n and re_lap: equal to their twin, and every kernel of radius
+    <= the sub-list's gives exactly the full list's result on them (the solver's fast path
+    relies on this)."""
+    c = cloud
+    pos, kind, nl = c["pos"], c["kind"], c["nl"]
+    ip1, ix1, ip2, ix2 = K.split_neighbour_list(pos, *nl, 2.1 * DP, 3.1 * DP)
+    ref = R.split_neighbour_list(pos, *nl, 2.1 * DP, 3.1 * DP)
+    for a, b in zip((ip1, ix1, ip2, ix2), ref, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert 0 < ix1.size < ix2.size < nl[1].size
+    s1, s2 = (ip1, ix1), (ip2, ix2)
+    eq = np.testing.assert_array_equal
+    re = 2.1 * DP
+    eq(K.number_density(pos, *s1, re, 0), K.number_density(pos, *nl, re, 0))
+    mask = np.ones(len(pos), bool)
+    eq(K.neighbour_asymmetry(pos, *s1, re, mask), K.neighbour_asymmetry(pos, *nl, re, mask))
+    eq(K.divergence(pos, c["vel"], kind, *s1, re, 0.3), K.divergence(pos, c["vel"], kind, *nl,
+                                                                      re, 0.3))
+    ph = K.neighbourhood_minimum(pos, c["p"], kind, *s1, re)
+    eq(ph, K.neighbourhood_minimum(pos, c["p"], kind, *nl, re))
+    for mode in (0, 1, 2):
+        eq(K.pressure_gradient(pos, c["p"], ph, kind, *s1, re, 0.3, mode, 2),
+           K.pressure_gradient(pos, c["p"], ph, kind, *nl, re, 0.3, mode, 2))
+    eq(K.short_range_repulsion(pos, c["p"], ph, kind, *s1, DP, 0.3, 5.0, 2),
+       K.short_range_repulsion(pos, c["p"], ph, kind, *nl, DP, 0.3, 5.0, 2))
+    eq(K.surface_normal(pos, kind, *s1, re, mask), K.surface_normal(pos, kind, *nl, re, mask))
+    for ktype in (0, 1):
+        a = K.ppe_matrix(pos, kind, c["surface"], c["m"], *s2, 3.1 * DP, ktype, 2.5, 1e-3, 7.0)
+        b = K.ppe_matrix(pos, kind, c["surface"], c["m"], *nl, 3.1 * DP, ktype, 2.5, 1e-3, 7.0)
+        for u, v in zip(a, b, strict=True):
+            eq(u, v)

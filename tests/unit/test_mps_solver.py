@@ -48,7 +48,9 @@ def test_particle_leaving_domain_stops():
 
 
 def test_nonconverged_pressure_solve_stops():
-    m = make({"cg_maxiter": 1, "cg_rtol": 1e-14})
+    # dp 12.5 mm: enough unknowns for a multigrid hierarchy of more than one level (a single
+    # level is solved exactly by its pseudo-inverse, in one iteration)
+    m = make({"cg_maxiter": 1, "cg_rtol": 1e-14, "dp": 0.0125})
     with pytest.raises(cosim.SolverDiverged, match="pressure solve did not converge"):
         m.advance(0.002)
 
@@ -99,3 +101,37 @@ def test_case_files_hold_valid_settings(case):
         table = dict(table)
         assert table.pop("type") == "mps"
         build_settings(Settings, table)
+
+
+@pytest.mark.parametrize("formulation", ["lownoise", "plain"])
+def test_fast_path_matches_reference_path(formulation):
+    """A 0.1 s dam break (dp = 20 mm, 100 steps) on the fast path (split neighbour lists,
+    numba CG with the AMG cycle, strength threshold amg_strength) against the reference path
+    (full lists, scipy CG with pyamg's cycle, threshold 0). Both stop the CG at the same
+    relative residual cg_rtol, so they may differ by what that tolerance leaves open: we
+    measure that as the change of the reference run when cg_rtol is halved (about 1e-7 dp in
+    position, 3e-7..8e-7 of the largest pressure) and allow 20 times that, and at most 1e-5 dp
+    and 1e-4 of the largest pressure (a wrong pair list or preconditioner bug moves them by
+    1e-2 and more)."""
+    tab = {"dp": 0.02, "formulation": formulation,
+           "tank": {"length": 0.6, "depth": 0.3, "water_x1": 0.2, "wall_height": 0.1}}
+
+    def run(reference, rtol=1e-6):
+        m = MPSSolver(build_settings(Settings, {**tab, "cg_rtol": rtol}), reference=reference)
+        m.initialize(0.0)
+        m.advance(0.1)
+        return m
+
+    ref, fast, half = run(True), run(False), run(True, 0.5e-6)
+    assert ref.step_count == fast.step_count == 100
+    assert fast.psolver.engine == "numba" and ref.psolver.engine == "scipy"
+    pmax = np.abs(ref.p).max()
+    fl = ref.kind == 0
+    assert np.abs(ref.vel[fl]).max() > 1.0            # the column is collapsing
+    dx = np.abs(fast.pos - ref.pos).max() / 0.02
+    dp = np.abs(fast.p - ref.p).max() / pmax
+    dx_tol = np.abs(half.pos - ref.pos).max() / 0.02
+    dp_tol = np.abs(half.p - ref.p).max() / pmax
+    assert 0 < dx_tol < 1e-6 and 0 < dp_tol < 5e-6
+    assert dx <= min(20 * dx_tol, 1e-5), (dx, dx_tol)
+    assert dp <= min(20 * dp_tol, 1e-4), (dp, dp_tol)
