@@ -135,12 +135,32 @@ def neighbour_list(pos, active, x0, z0, cell, ncx, ncz, rc):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def split_neighbour_list(pos, indptr, indices, r1, r2):
-    """The pairs of a neighbour list that are closer than ``r1`` and than ``r2`` at the
-    current positions (two CSR sub-lists, each row in the order of the full list).
+def row_sort_permutation(indptr, indices):
+    """Positions of each row's entries in increasing order of neighbour index:
+    ``indices[perm[indptr[i]:indptr[i+1]]]`` is sorted (insertion sort; once per Verlet-list
+    build)."""
+    perm = np.empty(indices.shape[0], np.uint32)
+    for i in range(indptr.shape[0] - 1):
+        a = np.int64(indptr[i])
+        b = np.int64(indptr[i + 1])
+        for k in range(a, b):
+            v = k
+            while v > a and indices[perm[v - 1]] > indices[k]:
+                perm[v] = perm[v - 1]
+                v -= 1
+            perm[v] = k
+    return perm
 
-    A kernel of radius re <= r1 (or r2) gives bit for bit the same result on the sub-list as
-    on the full list: the pairs dropped are those its own test ``r < re`` drops (the test here
+
+@numba.njit(cache=True, error_model="numpy")
+def split_neighbour_list(pos, indptr, indices, perm, r1, r2):
+    """The pairs of a neighbour list that are closer than ``r1`` and than ``r2`` at the
+    current positions: two CSR sub-lists, the first with each row in the order of the full
+    list, the second in the order ``perm`` (:func:`row_sort_permutation`: increasing index, so
+    that the PPE matrix rows need no sorting).
+
+    A kernel of radius re <= r1 gives bit for bit the same result on the first sub-list as on
+    the full list: the pairs dropped are those its own test ``r < re`` drops (the test here
     is ``r^2 < r1^2 (1 + 1e-12)``, looser). On the lattice of the MPS step, 2.1 dp keeps 12 of
     the 34 pairs per particle of the 3.1 dp + skin list, 3.1 dp keeps 28.
 
@@ -165,11 +185,13 @@ def split_neighbour_list(pos, indptr, indices, r1, r2):
             j = indices[k]
             dx = pos[j, 0] - xi
             dz = pos[j, 1] - zi
-            d2 = dx * dx + dz * dz
             ix1[q1] = j          # written always, kept only if close: no branch to mispredict
+            q1 += dx * dx + dz * dz < c1
+            j = indices[perm[k]]
+            dx = pos[j, 0] - xi
+            dz = pos[j, 1] - zi
             ix2[q2] = j
-            q1 += d2 < c1
-            q2 += d2 < c2
+            q2 += dx * dx + dz * dz < c2
         ip1[i + 1] = q1
         ip2[i + 1] = q2
     return ip1, ix1[:q1], ip2, ix2[:q2]
@@ -355,6 +377,68 @@ def ppe_matrix(pos, kind, surface, m, indptr, indices, re, ktype, lap_coef, diag
 
 
 @numba.njit(cache=True, error_model="numpy")
+def ppe_matrix_sorted(pos, kind, surface, m, indptr, indices, re, ktype, lap_coef, diag_shift,
+                      dirichlet_diag):
+    """:func:`ppe_matrix` in one pass, for a neighbour list whose rows are sorted by index
+    (the re_lap sub-list of :func:`split_neighbour_list`): the same matrix (pattern, order
+    and off-diagonal values; the diagonal sums its terms in list order). Each row is written
+    straight into a buffer of the list's row length + 1 (no counting pass, no sorting), then
+    the buffer is cut to the entries written.
+
+    Returns
+    -------
+    a_indptr (m+1,) uint32, a_indices (nnz,) uint32, a_data (nnz,) float (view the index
+    arrays as int32 for scipy).
+    """
+    re2 = re * re
+    cap = np.int64(indptr[m]) + m
+    b_ix = np.empty(cap, np.uint32)
+    b_dat = np.empty(cap)
+    a_indptr = np.zeros(m + 1, np.uint32)
+    q = np.uint32(0)
+    one = np.uint32(1)
+    for i in range(m):
+        if kind[i] > WALL or surface[i]:
+            b_ix[q] = i
+            b_dat[q] = dirichlet_diag
+            q += one
+            a_indptr[i + 1] = q
+            continue
+        xi = pos[i, 0]
+        zi = pos[i, 1]
+        diag = diag_shift
+        dpos = q
+        placed = False
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if kind[j] > WALL:
+                continue
+            dx = pos[j, 0] - xi
+            dz = pos[j, 1] - zi
+            r2 = dx * dx + dz * dz
+            if not (0.0 < r2 < re2):
+                continue
+            r = np.sqrt(r2)
+            w = re / r - 1.0 if ktype == 0 else 3.0 * re / (r * r2)
+            diag += lap_coef * w
+            if j < m and not surface[j]:
+                if not placed and j > i:
+                    dpos = q            # the diagonal's slot, in column order
+                    q += one
+                    placed = True
+                b_ix[q] = j
+                b_dat[q] = -lap_coef * w
+                q += one
+        if not placed:
+            dpos = q
+            q += one
+        b_ix[dpos] = i
+        b_dat[dpos] = diag
+        a_indptr[i + 1] = q
+    return a_indptr, b_ix[:q], b_dat[:q]
+
+
+@numba.njit(cache=True, error_model="numpy")
 def neighbourhood_minimum(pos, p, kind, indptr, indices, re):
     """``p_hat_i = min(p_i, min_j p_j)`` over fluid/wall neighbours within re (Koshizuka &
     Oka 1996, used to keep the gradient model repulsive)."""
@@ -455,6 +539,30 @@ def collision(pos, vel, kind, indptr, indices, dist, restitution):
             out[i, 0] -= f * vn * ex
             out[i, 1] -= f * vn * ez
     return out
+
+
+@numba.njit(cache=True, error_model="numpy")
+def all_finite(pos, vel):
+    """True if every position and velocity is finite (the fast test before the detailed
+    check that names the particle)."""
+    for i in range(pos.shape[0]):
+        if not (np.isfinite(pos[i, 0]) and np.isfinite(pos[i, 1]) and np.isfinite(vel[i, 0])
+                and np.isfinite(vel[i, 1])):
+            return False
+    return True
+
+
+@numba.njit(cache=True, error_model="numpy")
+def state_ok(pos, vel, p, kind, x0, x1, z0, z1):
+    """True if positions, velocities and pressures are finite and every fluid particle lies
+    in the box ``[x0, x1] x [z0, z1]`` (the solver's safety check, fast path)."""
+    for i in range(pos.shape[0]):
+        if not (np.isfinite(pos[i, 0]) and np.isfinite(pos[i, 1]) and np.isfinite(vel[i, 0])
+                and np.isfinite(vel[i, 1]) and np.isfinite(p[i])):
+            return False
+        if kind[i] == FLUID and not (x0 <= pos[i, 0] <= x1 and z0 <= pos[i, 1] <= z1):
+            return False
+    return True
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -32,10 +32,15 @@ def neighbour_list(pos, active, x0, z0, cell, ncx, ncz, rc):
     return indptr, indices
 
 
-def split_neighbour_list(pos, indptr, indices, r1, r2):
-    i, j, d, r = _pairs(pos, indptr, indices)
+def row_sort_permutation(indptr, indices):
+    i = np.repeat(np.arange(len(indptr) - 1), np.diff(np.asarray(indptr, dtype=np.int64)))
+    return np.lexsort((np.asarray(indices, dtype=np.int64), i)).astype(np.uint32)
+
+
+def split_neighbour_list(pos, indptr, indices, perm, r1, r2):
     out = []
-    for rr in (r1, r2):
+    for rr, order in ((r1, np.arange(len(indices))), (r2, np.asarray(perm, dtype=np.int64))):
+        i, j, d, r = _pairs(pos, indptr, np.asarray(indices)[order])
         ok = r * r < rr * rr * (1.0 + 1e-12)
         ip = np.concatenate([[0], np.cumsum(np.bincount(i[ok], minlength=pos.shape[0]))])
         out += [ip.astype(np.uint32), j[ok].astype(np.uint32)]
@@ -101,6 +106,13 @@ def ppe_matrix(pos, kind, surface, m, indptr, indices, re, ktype, lap_coef, diag
     a = (a + sp.diags(diag)).tocsr()
     a.sort_indices()
     return a.indptr.astype(np.int32), a.indices.astype(np.int32), a.data
+
+
+def ppe_matrix_sorted(pos, kind, surface, m, indptr, indices, re, ktype, lap_coef,
+                      diag_shift, dirichlet_diag):
+    ip, ix, dat = ppe_matrix(pos, kind, surface, m, indptr, indices, re, ktype, lap_coef,
+                             diag_shift, dirichlet_diag)
+    return ip.astype(np.uint32), ix.astype(np.uint32), dat
 
 
 def neighbourhood_minimum(pos, p, kind, indptr, indices, re):
@@ -250,3 +262,13 @@ def amg_pcg(a_ip, a_ix, a_dat, b, x0, rtol, maxiter, hierarchy):
     x, info = spla.cg(a, b, x0=x0, rtol=rtol, atol=0.0, maxiter=maxiter,
                       M=spla.LinearOperator((n, n), matvec=prec), callback=cb)
     return x, count[0], float(np.linalg.norm(b - a @ x) / bnorm), info == 0
+
+
+def all_finite(pos, vel):
+    return bool(np.isfinite(pos).all() and np.isfinite(vel).all())
+
+
+def state_ok(pos, vel, p, kind, x0, x1, z0, z1):
+    fl = kind == FLUID
+    inside = ((pos[:, 0] >= x0) & (pos[:, 0] <= x1) & (pos[:, 1] >= z0) & (pos[:, 1] <= z1))
+    return bool(all_finite(pos, vel) and np.isfinite(p).all() and inside[fl].all())

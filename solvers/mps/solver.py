@@ -355,19 +355,23 @@ class MPSSolver(Solver):
         self._nl = K.neighbour_list(self.pos, active, self.box[0], self.box[2], self.cell,
                                     self.ncx, self.ncz, self.rc)
         self._nl_pos = self.pos.copy()
+        self._nl_perm = None
         self.rebuilds = getattr(self, "rebuilds", 0) + 1
 
     def _split_neighbours(self) -> None:
         """Sub-lists of the Verlet list at the current positions: ``_nl_n`` the pairs within
-        re_n (number density, divergence, gradient, surface), ``_nl_lap`` those within re_lap
-        (PPE matrix). Kernels give bit for bit the same results on them as on the full list
-        (``K.split_neighbour_list``) at a third of the pairs for re_n; the reference path uses
-        the full list. Valid until the positions change."""
+        re_n (number density, divergence, gradient, surface; bit for bit the same results as
+        on the full list at a third of the pairs), ``_nl_lap`` those within re_lap in order of
+        index (PPE matrix: its rows need no sorting; the diagonal sums in that order, so the
+        matrix agrees with the full list's to round-off). The reference path uses the full
+        list. Valid until the positions change."""
         if self.reference:
             self._nl_n = self._nl_lap = self._nl
             return
-        ip1, ix1, ip2, ix2 = K.split_neighbour_list(self.pos, *self._nl, self.re_n,
-                                                    self.re_lap)
+        if self._nl_perm is None:
+            self._nl_perm = K.row_sort_permutation(*self._nl)
+        ip1, ix1, ip2, ix2 = K.split_neighbour_list(self.pos, *self._nl, self._nl_perm,
+                                                    self.re_n, self.re_lap)
         self._nl_n = (ip1, ix1)
         self._nl_lap = (ip2, ix2)
 
@@ -449,8 +453,8 @@ class MPSSolver(Solver):
     # ------------------------------------------------------------------ time stepping
     def max_stable_dt(self) -> float:
         s = self.settings
-        fl = self.kind == K.FLUID
-        umax = float(np.sqrt((self.vel[fl] ** 2).sum(1).max())) if np.any(fl) else 0.0
+        v = self.vel[self._fluid()]
+        umax = float(np.sqrt((v ** 2).sum(1).max())) if v.size else 0.0
         dt = s.dt_max
         if umax > 0:
             dt = min(dt, s.courant * s.dp / umax)
@@ -486,9 +490,9 @@ class MPSSolver(Solver):
         s = self.settings
         tic = _time.perf_counter()
         self._cpu_tic = _time.process_time()
-        fl = self.kind == K.FLUID
+        fl = self._fluid()
         t_new = self.time + dt
-        if not (np.isfinite(self.pos).all() and np.isfinite(self.vel).all()):
+        if not K.all_finite(self.pos, self.vel):
             self._check()
         # 1. explicit viscosity and gravity, temporary positions
         self._refresh_neighbours()
@@ -503,7 +507,7 @@ class MPSSolver(Solver):
         self.pos[fl] += dt * self.vel[fl]
         self._update_walls(t_new)
         self._move_matching(dt)
-        if not (np.isfinite(self.pos).all() and np.isfinite(self.vel).all()):
+        if not K.all_finite(self.pos, self.vel):
             self._check()
         tic = self._tick("explicit", tic)
         self._refresh_neighbours()
@@ -522,10 +526,11 @@ class MPSSolver(Solver):
         tic = self._tick("surface", tic)
         # 3. pressure Poisson equation
         m = self.m
-        a_ip, a_ix, a_dat = K.ppe_matrix(self.pos, self.kind, self.surface, m, *self._nl_lap,
-                                         self.re_lap, self.ktype_lap, dt * dt * self.lap_coef,
-                                         s.alpha * s.rho, dt * dt * self.lap_coef * self.n0_lap)
-        a = sp.csr_matrix((a_dat, a_ix, a_ip), shape=(m, m))
+        ppe = K.ppe_matrix if self.reference else K.ppe_matrix_sorted
+        a_ip, a_ix, a_dat = ppe(self.pos, self.kind, self.surface, m, *self._nl_lap,
+                                self.re_lap, self.ktype_lap, dt * dt * self.lap_coef,
+                                s.alpha * s.rho, dt * dt * self.lap_coef * self.n0_lap)
+        a = sp.csr_matrix((a_dat, a_ix.view(np.int32), a_ip.view(np.int32)), shape=(m, m))
         rel = (self.ndens[:m] - self.n0) / self.n0
         if self.mixed_source:
             div = K.divergence(self.pos, self.vel, self.kind, *self._nl_n, self.re_n,
@@ -559,15 +564,23 @@ class MPSSolver(Solver):
         self.vel[fl] += du
         self.pos[fl] += dt * du
         if self.shift_coef > 0:
-            ok = fl & ~self.surface & (self.ndens >= s.beta * self.n0)
+            ok = (self.kind == K.FLUID) & ~self.surface & (self.ndens >= s.beta * self.n0)
             self.pos += K.shifting(self.pos, self.kind, ok, *self._nl, self.re_n,
                                    self.shift_coef, s.dp)
         self._damping(dt)
         tic = self._tick("correction", tic)
         self.time = t_new
         self.step_count += 1
-        self._check()
+        if not K.state_ok(self.pos, self.vel, self.p, self.kind, *self.box):
+            self._check()
         self._tick("checks", tic)
+
+    def _fluid(self):
+        """Index of the fluid particles: the slice [0, n_fluid) when they are the first ones
+        (the lattice puts them first; a slice is cheaper than a mask), else the mask."""
+        fl = self.kind == K.FLUID
+        nf = int(np.count_nonzero(fl))
+        return slice(0, nf) if fl[:nf].all() else fl
 
     def _gradient(self, phat: np.ndarray) -> np.ndarray:
         """Pressure gradient on the fluid particles (see Settings.gradient)."""

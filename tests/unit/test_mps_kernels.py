@@ -231,8 +231,10 @@ def test_split_neighbour_list_gives_the_same_kernels_bit_for_bit(cloud):
     relies on this)."""
     c = cloud
     pos, kind, nl = c["pos"], c["kind"], c["nl"]
-    ip1, ix1, ip2, ix2 = K.split_neighbour_list(pos, *nl, 2.1 * DP, 3.1 * DP)
-    ref = R.split_neighbour_list(pos, *nl, 2.1 * DP, 3.1 * DP)
+    perm = K.row_sort_permutation(*nl)
+    np.testing.assert_array_equal(perm, R.row_sort_permutation(*nl))
+    ip1, ix1, ip2, ix2 = K.split_neighbour_list(pos, *nl, perm, 2.1 * DP, 3.1 * DP)
+    ref = R.split_neighbour_list(pos, *nl, perm, 2.1 * DP, 3.1 * DP)
     for a, b in zip((ip1, ix1, ip2, ix2), ref, strict=True):
         np.testing.assert_array_equal(a, b)
     assert 0 < ix1.size < ix2.size < nl[1].size
@@ -255,5 +257,45 @@ def test_split_neighbour_list_gives_the_same_kernels_bit_for_bit(cloud):
     for ktype in (0, 1):
         a = K.ppe_matrix(pos, kind, c["surface"], c["m"], *s2, 3.1 * DP, ktype, 2.5, 1e-3, 7.0)
         b = K.ppe_matrix(pos, kind, c["surface"], c["m"], *nl, 3.1 * DP, ktype, 2.5, 1e-3, 7.0)
-        for u, v in zip(a, b, strict=True):
-            eq(u, v)
+        eq(a[0], b[0])
+        eq(a[1], b[1])      # the same pattern; the diagonal sums in another order
+        np.testing.assert_allclose(a[2], b[2], rtol=1e-14, atol=0)
+        # the one-pass kernel for sorted rows: the same matrix, and its twin
+        f = K.ppe_matrix_sorted(pos, kind, c["surface"], c["m"], *s2, 3.1 * DP, ktype, 2.5,
+                                1e-3, 7.0)
+        r = R.ppe_matrix_sorted(pos, kind, c["surface"], c["m"], *s2, 3.1 * DP, ktype, 2.5,
+                                1e-3, 7.0)
+        assert f[0].dtype == f[1].dtype == np.uint32
+        eq(f[0], a[0])
+        eq(f[1], a[1])
+        eq(f[2], a[2])
+        eq(f[0], r[0])
+        eq(f[1], r[1])
+        np.testing.assert_allclose(f[2], r[2], rtol=1e-13, atol=0)
+
+
+def test_state_checks(cloud):
+    c = cloud
+    pos, vel, p, kind = c["pos"].copy(), c["vel"].copy(), c["p"].copy(), c["kind"]
+    box = (-0.05, 0.25, -0.15, 0.1)
+    fl = np.nonzero(kind == K.FLUID)[0]
+    cases = []
+    for what in ("ok", "nan_pos", "inf_vel", "nan_p", "out", "wall_out"):
+        q, v, pp = pos.copy(), vel.copy(), p.copy()
+        if what == "nan_pos":
+            q[5, 1] = np.nan
+        elif what == "inf_vel":
+            v[7, 0] = np.inf
+        elif what == "nan_p":
+            pp[9] = np.nan
+        elif what == "out":
+            q[fl[4], 0] = 0.3
+        elif what == "wall_out":
+            q[np.nonzero(kind == K.WALL)[0][0], 0] = 0.3     # only fluid must stay inside
+        cases.append((what, K.state_ok(q, v, pp, kind, *box), R.state_ok(q, v, pp, kind, *box),
+                      K.all_finite(q, v), R.all_finite(q, v)))
+    got = {w: (a, b, f1, f2) for w, a, b, f1, f2 in cases}
+    assert got["ok"] == (True, True, True, True) and got["wall_out"][:2] == (True, True)
+    for w in ("nan_pos", "inf_vel", "nan_p", "out"):
+        assert got[w][0] is False and got[w][1] is False
+    assert got["nan_pos"][2:] == (False, False) and got["nan_p"][2:] == (True, True)
