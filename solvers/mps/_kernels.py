@@ -153,11 +153,11 @@ def row_sort_permutation(indptr, indices):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def split_neighbour_list(pos, indptr, indices, perm, r1, r2):
+def split_neighbour_list(pos, indptr, indices, r1, r2):
     """The pairs of a neighbour list that are closer than ``r1`` and than ``r2`` at the
-    current positions: two CSR sub-lists, the first with each row in the order of the full
-    list, the second in the order ``perm`` (:func:`row_sort_permutation`: increasing index, so
-    that the PPE matrix rows need no sorting).
+    current positions: two CSR sub-lists, each row in the order of the full list (sort the
+    full list's rows by index with :func:`row_sort_permutation` to get sorted sub-lists, as
+    :func:`ppe_matrix_sorted` needs).
 
     A kernel of radius re <= r1 gives bit for bit the same result on the first sub-list as on
     the full list: the pairs dropped are those its own test ``r < re`` drops (the test here
@@ -185,13 +185,11 @@ def split_neighbour_list(pos, indptr, indices, perm, r1, r2):
             j = indices[k]
             dx = pos[j, 0] - xi
             dz = pos[j, 1] - zi
+            d2 = dx * dx + dz * dz
             ix1[q1] = j          # written always, kept only if close: no branch to mispredict
-            q1 += dx * dx + dz * dz < c1
-            j = indices[perm[k]]
-            dx = pos[j, 0] - xi
-            dz = pos[j, 1] - zi
             ix2[q2] = j
-            q2 += dx * dx + dz * dz < c2
+            q1 += d2 < c1
+            q2 += d2 < c2
         ip1[i + 1] = q1
         ip2[i + 1] = q2
     return ip1, ix1[:q1], ip2, ix2[:q2]

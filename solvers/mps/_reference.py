@@ -37,10 +37,10 @@ def row_sort_permutation(indptr, indices):
     return np.lexsort((np.asarray(indices, dtype=np.int64), i)).astype(np.uint32)
 
 
-def split_neighbour_list(pos, indptr, indices, perm, r1, r2):
+def split_neighbour_list(pos, indptr, indices, r1, r2):
+    i, j, d, r = _pairs(pos, indptr, indices)
     out = []
-    for rr, order in ((r1, np.arange(len(indices))), (r2, np.asarray(perm, dtype=np.int64))):
-        i, j, d, r = _pairs(pos, indptr, np.asarray(indices)[order])
+    for rr in (r1, r2):
         ok = r * r < rr * rr * (1.0 + 1e-12)
         ip = np.concatenate([[0], np.cumsum(np.bincount(i[ok], minlength=pos.shape[0]))])
         out += [ip.astype(np.uint32), j[ok].astype(np.uint32)]

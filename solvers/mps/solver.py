@@ -354,24 +354,26 @@ class MPSSolver(Solver):
         active = self.kind != K.GHOST
         self._nl = K.neighbour_list(self.pos, active, self.box[0], self.box[2], self.cell,
                                     self.ncx, self.ncz, self.rc)
+        if not self.reference:
+            # rows in order of index (the PPE rows then need no sorting; the reference path
+            # keeps the search's cell order)
+            ip, ix = self._nl
+            self._nl = (ip, ix[K.row_sort_permutation(ip, ix)])
         self._nl_pos = self.pos.copy()
-        self._nl_perm = None
         self.rebuilds = getattr(self, "rebuilds", 0) + 1
 
     def _split_neighbours(self) -> None:
         """Sub-lists of the Verlet list at the current positions: ``_nl_n`` the pairs within
-        re_n (number density, divergence, gradient, surface; bit for bit the same results as
-        on the full list at a third of the pairs), ``_nl_lap`` those within re_lap in order of
-        index (PPE matrix: its rows need no sorting; the diagonal sums in that order, so the
-        matrix agrees with the full list's to round-off). The reference path uses the full
-        list. Valid until the positions change."""
+        re_n (number density, divergence, gradient, surface), ``_nl_lap`` those within re_lap
+        (PPE matrix); bit for bit the same results as on the full list at a third (re_n) of
+        the pairs. On the fast path the rows are in order of index (the reference path's list
+        is in the cell order of the search: sums then agree to round-off). Valid until the
+        positions change."""
         if self.reference:
             self._nl_n = self._nl_lap = self._nl
             return
-        if self._nl_perm is None:
-            self._nl_perm = K.row_sort_permutation(*self._nl)
-        ip1, ix1, ip2, ix2 = K.split_neighbour_list(self.pos, *self._nl, self._nl_perm,
-                                                    self.re_n, self.re_lap)
+        ip1, ix1, ip2, ix2 = K.split_neighbour_list(self.pos, *self._nl, self.re_n,
+                                                    self.re_lap)
         self._nl_n = (ip1, ix1)
         self._nl_lap = (ip2, ix2)
 

@@ -233,8 +233,10 @@ def test_split_neighbour_list_gives_the_same_kernels_bit_for_bit(cloud):
     pos, kind, nl = c["pos"], c["kind"], c["nl"]
     perm = K.row_sort_permutation(*nl)
     np.testing.assert_array_equal(perm, R.row_sort_permutation(*nl))
-    ip1, ix1, ip2, ix2 = K.split_neighbour_list(pos, *nl, perm, 2.1 * DP, 3.1 * DP)
-    ref = R.split_neighbour_list(pos, *nl, perm, 2.1 * DP, 3.1 * DP)
+    full = nl
+    nl = (nl[0], nl[1][perm])        # rows sorted by index, as the solver's fast path has
+    ip1, ix1, ip2, ix2 = K.split_neighbour_list(pos, *nl, 2.1 * DP, 3.1 * DP)
+    ref = R.split_neighbour_list(pos, *nl, 2.1 * DP, 3.1 * DP)
     for a, b in zip((ip1, ix1, ip2, ix2), ref, strict=True):
         np.testing.assert_array_equal(a, b)
     assert 0 < ix1.size < ix2.size < nl[1].size
@@ -257,9 +259,14 @@ def test_split_neighbour_list_gives_the_same_kernels_bit_for_bit(cloud):
     for ktype in (0, 1):
         a = K.ppe_matrix(pos, kind, c["surface"], c["m"], *s2, 3.1 * DP, ktype, 2.5, 1e-3, 7.0)
         b = K.ppe_matrix(pos, kind, c["surface"], c["m"], *nl, 3.1 * DP, ktype, 2.5, 1e-3, 7.0)
-        eq(a[0], b[0])
-        eq(a[1], b[1])      # the same pattern; the diagonal sums in another order
-        np.testing.assert_allclose(a[2], b[2], rtol=1e-14, atol=0)
+        for u, v in zip(a, b, strict=True):
+            eq(u, v)
+        # the original list order: the same pattern; the diagonal sums in another order
+        o = K.ppe_matrix(pos, kind, c["surface"], c["m"], *full, 3.1 * DP, ktype, 2.5, 1e-3,
+                         7.0)
+        eq(a[0], o[0])
+        eq(a[1], o[1])
+        np.testing.assert_allclose(a[2], o[2], rtol=1e-14, atol=0)
         # the one-pass kernel for sorted rows: the same matrix, and its twin
         f = K.ppe_matrix_sorted(pos, kind, c["surface"], c["m"], *s2, 3.1 * DP, ktype, 2.5,
                                 1e-3, 7.0)
