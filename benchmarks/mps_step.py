@@ -88,11 +88,8 @@ def main() -> None:
     cpu += a.steps * setup_cpu / s.amg_reuse - nreb * setup_cpu
     tim["amg setup"] = a.steps * setup_wall / s.amg_reuse
     ctim["amg setup"] = a.steps * setup_cpu / s.amg_reuse
-    mat_bytes = 0
-    if ps._basis is not None:
-        mat_bytes = sum(x.nbytes for x in ps._basis)
-    if ps._packed is not None:
-        mat_bytes += sum(x.nbytes for x in ps._packed)
+    mat_bytes = sum(x.nbytes for x in ps._basis) if ps._basis is not None else 0
+    amg_bytes = sum(x.nbytes for x in ps._packed) if ps._packed is not None else 0
     n = m.pos.shape[0]
     env = " ".join(f"{k}={os.environ.get(k, '-')}" for k in
                    ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"))
@@ -109,8 +106,10 @@ def main() -> None:
     for k, v in sorted(tim.items(), key=lambda kv: -kv[1]):
         print(f"  {k:12s} {1e3 * v / a.steps:7.2f} {100 * v / wall:5.1f} %   "
               f"{1e3 * ctim.get(k, 0.0) / a.steps:7.2f} {100 * ctim.get(k, 0.0) / cpu:5.1f} %")
-    print(f"memory: state + neighbour lists {state_bytes(m) / n:.0f} B/particle, "
-          f"pressure matrix and AMG hierarchy {mat_bytes / n:.0f} B/particle")
+    print(f"memory per particle: state + neighbour lists {state_bytes(m) / n:.0f} B; "
+          f"PPE matrix {mat_bytes / n:.0f} B (the current one, transient, and the copy the "
+          f"AMG hierarchy was built from, kept for restarts, each this size); coarse AMG "
+          f"levels {amg_bytes / n:.0f} B")
 
 
 if __name__ == "__main__":
