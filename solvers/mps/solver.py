@@ -509,7 +509,7 @@ class MPSSolver(Solver):
         self.pos[fl] += dt * self.vel[fl]
         self._update_walls(t_new)
         self._move_matching(dt)
-        if not K.all_finite(self.pos, self.vel):
+        if not (np.isfinite(self.pos).all() and np.isfinite(self.vel).all()):
             self._check()
         tic = self._tick("explicit", tic)
         self._refresh_neighbours()
