@@ -119,19 +119,29 @@ class PressureSolver:
         if self._basis is None:
             return {"amg_age": -1}
         ip, ix, dat = self._basis
+        # the basis arrays are read-only (never changed after a rebuild, which makes new
+        # ones), so they are handed out without a copy: saving the state every advance costs
+        # no 12 B per matrix entry
         return {"amg_age": self._age, "amg_base_iters": -1 if self._base_iters is None
-                else self._base_iters, "amg_indptr": ip.copy(), "amg_indices": ix.copy(),
-                "amg_data": dat.copy()}
+                else self._base_iters, "amg_indptr": ip, "amg_indices": ix, "amg_data": dat}
 
     def set_state(self, st: dict) -> None:
         if int(st.get("amg_age", -1)) < 0:
             self.reset()
             return
+        b = int(st["amg_base_iters"])
+        if self._basis is not None and all(
+                u is v for u, v in zip(self._basis, (st["amg_indptr"], st["amg_indices"],
+                                                     st["amg_data"]), strict=True)):
+            # the hierarchy in place was built from this very matrix (a roll-back within
+            # a run): the same hierarchy, no set-up
+            self._age = int(st["amg_age"])
+            self._base_iters = None if b < 0 else b
+            return
         a = sp.csr_matrix((np.array(st["amg_data"]), np.array(st["amg_indices"]),
                            np.array(st["amg_indptr"])))
         self._rebuild(a)
         self._age = int(st["amg_age"])
-        b = int(st["amg_base_iters"])
         self._base_iters = None if b < 0 else b
 
     def _amg_matrix(self) -> sp.csr_matrix:
@@ -142,6 +152,8 @@ class PressureSolver:
     def _rebuild(self, a: sp.csr_matrix) -> None:
         self.rebuilds += 1
         self._basis = (a.indptr.copy(), a.indices.copy(), a.data.copy())
+        for arr in self._basis:
+            arr.flags.writeable = False
         # pyamg estimates spectral radii from a random start vector drawn from numpy's global
         # generator: seed it for the set-up (and put the caller's state back), so that the same
         # matrix always gives the same hierarchy -- runs repeat bit for bit, and an MPI run

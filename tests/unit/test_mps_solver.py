@@ -67,6 +67,30 @@ def test_save_restore_is_bit_for_bit():
     np.testing.assert_array_equal(m.p, a[1])
 
 
+@pytest.mark.parametrize("formulation", ["lownoise", "plain"])
+def test_restart_in_a_new_solver_is_bit_for_bit(formulation):
+    """A state copied (as a checkpoint file would) and restored into a fresh solver rebuilds
+    the AMG hierarchy from the saved matrix and continues exactly like the original, and the
+    saved matrix is read-only (handed out without a copy)."""
+    tab = {"formulation": formulation, "dp": 0.0125}
+    m = make(tab)
+    m.advance(0.01)
+    st = m.save_state()
+    assert not st["amg_data"].flags.writeable
+    with pytest.raises(ValueError):
+        st["amg_data"][0] = 1.0
+    disk = {k: np.array(v) for k, v in st.items()}    # what a checkpoint file gives back
+    m.advance(0.02)
+    fresh = make(tab)
+    fresh.restore_state(disk)
+    r0 = fresh.psolver.rebuilds
+    fresh.advance(0.02)
+    assert fresh.psolver.rebuilds >= r0 >= 1
+    np.testing.assert_array_equal(fresh.pos, m.pos)
+    np.testing.assert_array_equal(fresh.vel, m.vel)
+    np.testing.assert_array_equal(fresh.p, m.p)
+
+
 def test_matching_boundary_moves_row_and_reports_pressure():
     m = make({"tank": {"length": 0.25, "depth": 0.2, "wall_height": 0.05, "bottom": "matching"}})
     assert set(m.boundaries()) == {"matching"}
