@@ -84,7 +84,8 @@ def main() -> None:
     ap.add_argument("--t-end", type=float, default=2.0)
     ap.add_argument("--formulation", default="lownoise", choices=["plain", "lownoise"])
     ap.add_argument("--gradient", default="auto",
-                    choices=["auto", "plain", "symmetric", "offset", "stabilised"])
+                    choices=["auto", "plain", "symmetric", "offset", "stabilised",
+                             "corrected"])
     a = ap.parse_args()
     r = run(a.dp, a.t_end, a.formulation, verbose=True, extra={"gradient": a.gradient})
     print(f"\nhydrostatic tank, H = 0.5 m, dp = {a.dp} m, {a.formulation}, gradient "

@@ -532,3 +532,51 @@ def surface_normal(pos, kind, indptr, indices, re, mask):
             out[i, 0] = -fx / f
             out[i, 1] = -fz / f
     return out
+
+
+@numba.njit(cache=True)
+def gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, det_min):
+    """Inverse of the MPS gradient's moment matrix, the correction of Khayyer & Gotoh (2011,
+    J. Comput. Phys. 230:3093), on fluid particles:
+    ``M_i = (d/n0) sum_j w_ij (r_ij x r_ij) / r_ij^2`` over neighbours with
+    ``kind[j] <= maxkind`` within re (``coef = d/n0``; M = I on the full square lattice), and
+    ``grad_i = M_i^{-1} (d/n0) sum_j (p_j - p_i) r_ij w_ij / r_ij^2`` is exact for a linear
+    field on any neighbourhood (e.g. the free surface's half support).
+
+    Where ``det M_i < det_min`` (few or collinear neighbours: spray) or on non-fluid particles
+    the correction is the identity.
+
+    Returns (n, 3): the entries (C_xx, C_xz, C_zz) of the symmetric C_i = M_i^{-1}.
+    """
+    n = pos.shape[0]
+    out = np.zeros((n, 3))
+    for i in range(n):
+        out[i, 0] = 1.0
+        out[i, 2] = 1.0
+        if kind[i] != FLUID:
+            continue
+        axx = 0.0
+        axz = 0.0
+        azz = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if kind[j] > maxkind:
+                continue
+            dx = pos[j, 0] - pos[i, 0]
+            dz = pos[j, 1] - pos[i, 1]
+            r2 = dx * dx + dz * dz
+            w = _weight(np.sqrt(r2), re, 0)
+            if w == 0.0:
+                continue
+            axx += w * dx * dx / r2
+            axz += w * dx * dz / r2
+            azz += w * dz * dz / r2
+        axx *= coef
+        axz *= coef
+        azz *= coef
+        det = axx * azz - axz * axz
+        if det >= det_min:
+            out[i, 0] = azz / det
+            out[i, 1] = -axz / det
+            out[i, 2] = axx / det
+    return out

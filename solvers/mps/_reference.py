@@ -167,3 +167,18 @@ def surface_normal(pos, kind, indptr, indices, re, mask):
     out = np.where(a[:, None] > 0, -f / np.where(a > 0, a, 1.0)[:, None], 0.0)
     out[~mask] = 0.0
     return out
+
+
+def gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, det_min):
+    n = pos.shape[0]
+    i, j, d, r = _pairs(pos, indptr, indices)
+    w = weight(r, re, 0) * (kind[j] <= maxkind)
+    rs2 = np.where(r > 0, r * r, 1.0)
+    axx = coef * np.bincount(i, w * d[:, 0] ** 2 / rs2, minlength=n)
+    axz = coef * np.bincount(i, w * d[:, 0] * d[:, 1] / rs2, minlength=n)
+    azz = coef * np.bincount(i, w * d[:, 1] ** 2 / rs2, minlength=n)
+    det = axx * azz - axz**2
+    ok = (det >= det_min) & (kind == FLUID)
+    ds = np.where(ok, det, 1.0)
+    return np.column_stack([np.where(ok, azz / ds, 1.0), np.where(ok, -axz / ds, 0.0),
+                            np.where(ok, axx / ds, 1.0)])

@@ -115,12 +115,18 @@ class Settings:
         "higher-order Laplacian (Khayyer & Gotoh 2010) and mixed "
         "divergence/density source with quasi-compressibility (Tanaka & Masunaga 2010); the "
         "gradient, Laplacian and source can each be overridden below")
-    gradient: Literal["auto", "plain", "symmetric", "offset", "stabilised"] = param(
+    gradient: Literal["auto", "plain", "symmetric", "offset", "stabilised", "corrected"] = param(
         "auto", doc="override the formulation's gradient: 'plain' (p_j - p_hat_i), "
         "'symmetric' (p_i + p_j, momentum-conserving), 'offset' (p_i + p_j - 2 p_hat_i), "
         "'stabilised' (p_j - p_i plus a repulsion acting below dp only, see repulsion; "
-        "stable on the square lattice in still water; the lownoise default); the last three "
-        "give the dummies a pressure")
+        "stable on the square lattice in still water), 'corrected' ('stabilised' with the "
+        "(p_j - p_i) sum multiplied by the inverse moment matrix of Khayyer & Gotoh 2011: exact "
+        "for a linear field on a truncated neighbourhood such as the free surface); the last "
+        "four give the dummies a pressure")
+    correction_det: float = param(0.2, doc="'corrected' gradient: no correction where the "
+                                  "moment matrix's determinant is below this (1 on the full "
+                                  "lattice, 0.43 on a flat free surface, 0 for collinear "
+                                  "neighbours)", ge=0, lt=1)
     repulsion: float = param(4.0, doc="'stabilised' gradient: strength of the short-range "
                              "repulsion 2 max(p_i - p_hat_i, floor) sum_(r<dp) (dp/r - 1) "
                              "e_ij/r_ij (in units of the offset form's)", gt=0)
@@ -215,7 +221,8 @@ class MPSSolver(Solver):
         s = settings
         self.lownoise = s.formulation == "lownoise"
         pick = lambda v, plain, low: (low if self.lownoise else plain) if v == "auto" else v
-        self.grad_mode = {"plain": 0, "symmetric": 1, "offset": 2, "stabilised": 3}[
+        self.grad_mode = {"plain": 0, "symmetric": 1, "offset": 2, "stabilised": 3,
+                          "corrected": 4}[
             pick(s.gradient, "plain", "stabilised")]
         self.mixed_source = pick(s.source, "density", "mixed") == "mixed"
         hl = pick(s.laplacian, "standard", "higher_order") == "higher_order"
@@ -541,10 +548,16 @@ class MPSSolver(Solver):
         # neighbourhood) + short-range repulsion below dp
         grad = K.pressure_gradient(self.pos, self.p, self.p, self.kind, *self._nl, self.re_n,
                                    self.grad_coef, 0, maxkind)
+        if self.grad_mode == 4:
+            c = K.gradient_correction(self.pos, self.kind, *self._nl, self.re_n, self.grad_coef,
+                                      maxkind, s.correction_det)
+            gx = c[:, 0] * grad[:, 0] + c[:, 1] * grad[:, 1]
+            grad[:, 1] = c[:, 1] * grad[:, 0] + c[:, 2] * grad[:, 1]
+            grad[:, 0] = gx
         grad += s.repulsion * K.short_range_repulsion(
             self.pos, self.p, phat, self.kind, *self._nl, s.dp, self.grad_coef,
             s.repulsion_floor * s.rho * s.g * s.dp, maxkind)
-        if s.surface_gradient:
+        if s.surface_gradient and self.grad_mode == 3:
             sf = self.surface & (self.kind == K.FLUID)
             if np.any(sf):
                 nrm = K.surface_normal(self.pos, self.kind, *self._nl, self.re_n, sf)[sf]
