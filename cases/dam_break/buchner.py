@@ -16,6 +16,7 @@ The first impact peak is the largest p* in t* in [2, 3.5].
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -24,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))   # this checkout's solvers/
 from common import read_csv  # noqa: E402
 
 from cosim import SolverDiverged  # noqa: E402
@@ -31,6 +33,7 @@ from cosim.config import build_settings  # noqa: E402
 from solvers.mps import MPSSolver, Settings  # noqa: E402
 
 H, W, L, ZP = 0.6, 1.2, 3.22, 0.16
+WALL = 3.0   # wall height above the still water: the run-up jet on the right wall rises ~3 m
 G = 9.81
 
 
@@ -47,11 +50,12 @@ def figures(ts: np.ndarray, ps: np.ndarray) -> dict:
             "impulse": float(np.trapezoid(ps[imp], ts[imp]))}
 
 
-def run(dp: float = 0.01, formulation: str = "lownoise", t_star_end: float = 5.6) -> dict:
+def run(dp: float = 0.01, formulation: str = "lownoise", t_star_end: float = 5.6,
+        extra: dict | None = None) -> dict:
     s = build_settings(Settings, {
         "dp": dp, "formulation": formulation,
-        "tank": {"length": L, "depth": H, "water_x1": W, "wall_height": 1.4},
-        "probes": [[L, -H + ZP]]})
+        "tank": {"length": L, "depth": H, "water_x1": W, "wall_height": WALL},
+        "probes": [[L, -H + ZP]], **(extra or {})})
     m = MPSSolver(s)
     m.initialize(0.0)
     scale = math.sqrt(G / H)
@@ -72,6 +76,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dp", type=float, default=0.01)
     ap.add_argument("--formulation", nargs="+", default=["lownoise", "plain"])
+    ap.add_argument("--set", default="{}", help="solver settings as JSON (both formulations)")
     a = ap.parse_args()
     exp = read_csv("buchner_2002_dambreak_P1.csv")
     e = figures(exp[:, 0], exp[:, 1])
@@ -79,7 +84,7 @@ def main() -> None:
           f"{e['plateau']:.3f}, impulse {e['impulse']:.3f}")
     for f in a.formulation:
         try:
-            r = run(a.dp, f)
+            r = run(a.dp, f, extra=json.loads(a.set))
         except SolverDiverged as exc:
             print(f"{f:9s} dp = {a.dp} m: DIVERGED ({exc})", flush=True)
             continue

@@ -12,14 +12,18 @@ within 2.1 dp (no lone spray droplet), plus dp/2.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))   # this checkout's solvers/
 from common import read_csv  # noqa: E402
 
 from cosim import SolverDiverged  # noqa: E402
@@ -30,7 +34,9 @@ A = 2.25 * 0.0254
 G = 9.81
 
 
-def front(m: MPSSolver) -> float:
+def front_nearest(m: MPSSolver) -> float:
+    """Session-1 measure: largest x of a fluid particle with at least 3 particles (any kind,
+    walls included) in its Verlet list (3.4 dp), plus dp/2."""
     fl = np.nonzero(m.kind == 0)[0]
     ip, ix = m._nl
     x = m.pos[fl, 0]
@@ -39,60 +45,113 @@ def front(m: MPSSolver) -> float:
     return float(x[ok].max() + 0.5 * m.settings.dp)
 
 
+def front(m: MPSSolver) -> float:
+    """Leading edge of the connected water body: largest x of the fluid particles of the
+    largest cluster linked by fluid-fluid pairs closer than re_n (2.1 dp), plus dp/2 (the
+    particle's cell). Detached droplets ahead of the surge do not count, as in Martin & Moyce's
+    photographs, where the front is the edge of the continuous surge."""
+    fl = np.nonzero(m.kind == 0)[0]
+    ip, ix = m._nl
+    rows = np.repeat(np.arange(m.pos.shape[0]), np.diff(ip))
+    isf = m.kind == 0
+    sel = isf[rows] & isf[ix]
+    i, j = rows[sel], ix[sel]
+    close = np.hypot(*(m.pos[j] - m.pos[i]).T) < m.re_n
+    loc = -np.ones(m.pos.shape[0], np.int64)
+    loc[fl] = np.arange(fl.size)
+    g = sp.coo_matrix((np.ones(int(close.sum())), (loc[i[close]], loc[j[close]])),
+                      shape=(fl.size, fl.size))
+    _, lab = connected_components(g, directed=False)
+    main = lab == np.bincount(lab).argmax()
+    return float(m.pos[fl[main], 0].max() + 0.5 * m.settings.dp)
+
+
+def observed_order(h: np.ndarray, diffs: tuple[float, float]) -> float:
+    """Order p of ``|u_h0 - u_h1| / |u_h1 - u_h2| = (h0^p - h1^p) / (h1^p - h2^p)`` (three
+    resolutions h0 > h1 > h2, any ratios), by bisection on p in [0.01, 10]; NaN if none."""
+    target = diffs[0] / diffs[1]
+    f = lambda p: (h[0] ** p - h[1] ** p) / (h[1] ** p - h[2] ** p) - target  # noqa: E731
+    lo, hi = 0.01, 10.0
+    if f(lo) * f(hi) > 0:
+        return float("nan")
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        if f(lo) * f(mid) <= 0:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
+
+
 def run(across: int = 40, formulation: str = "lownoise", t_star_end: float = 3.2,
-        verbose: bool = False) -> dict:
+        verbose: bool = False, extra: dict | None = None) -> dict:
     """Run the dam break with ``across`` particles over the column width a; returns T, Z,
     the mean relative error over T in [1, 3] and the wall time."""
     dp = A / across
     s = build_settings(Settings, {
         "dp": dp, "formulation": formulation,
-        "tank": {"length": 6 * A, "depth": 2 * A, "water_x1": A, "wall_height": 1.5 * A}})
+        "tank": {"length": 6 * A, "depth": 2 * A, "water_x1": A, "wall_height": 1.5 * A},
+        **(extra or {})})
     m = MPSSolver(s)
     m.initialize(0.0)
     scale = math.sqrt(2 * G / A)
     t_end = t_star_end / scale
     out_dt = 0.05 / scale
-    T, Z = [0.0], [front(m) / A]
+    T, Z, Zn = [0.0], [front(m) / A], [front_nearest(m) / A]
     t0 = time.perf_counter()
     while m.time < t_end - 1e-12:
         m.advance(out_dt)
         T.append(m.time * scale)
         Z.append(front(m) / A)
+        Zn.append(front_nearest(m) / A)
     wall = time.perf_counter() - t0
-    T, Z = np.array(T), np.array(Z)
+    T, Z, Zn = np.array(T), np.array(Z), np.array(Zn)
     exp = read_csv("martin_moyce_1952_a2.25in.csv")
     sel = (exp[:, 0] >= 1.0) & (exp[:, 0] <= 3.0)
     zs = np.interp(exp[sel, 0], T, Z)
     err = float(np.mean(np.abs(zs - exp[sel, 1]) / exp[sel, 1]))
     bias = float(np.mean((zs - exp[sel, 1]) / exp[sel, 1]))
+    zn = np.interp(exp[sel, 0], T, Zn)
+    err_n = float(np.mean(np.abs(zn - exp[sel, 1]) / exp[sel, 1]))
     if verbose:
-        for te, ze, zz in zip(exp[sel, 0], exp[sel, 1], zs, strict=True):
-            print(f"  T = {te:5.3f}  Z exp {ze:5.3f}  MPS {zz:5.3f}")
-    return {"T": T, "Z": Z, "err": err, "bias": bias, "wall": wall, "steps": m.step_count,
-            "n_fluid": m.n_fluid0, "dp": dp, "Z_at_T": zs, "T_exp": exp[sel, 0]}
+        for te, ze, zz, zq in zip(exp[sel, 0], exp[sel, 1], zs, zn, strict=True):
+            print(f"  T = {te:5.3f}  Z exp {ze:5.3f}  MPS {zz:5.3f} (furthest particle {zq:5.3f})")
+    return {"T": T, "Z": Z, "err": err, "bias": bias, "err_nearest": err_n, "wall": wall,
+            "steps": m.step_count, "n_fluid": m.n_fluid0, "dp": dp, "Z_at_T": zs,
+            "T_exp": exp[sel, 0]}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--across", type=int, nargs="+", default=[20, 30, 40])
     ap.add_argument("--formulation", default="lownoise", choices=["plain", "lownoise"])
+    ap.add_argument("--set", default="{}", help="solver settings as JSON, e.g. "
+                    "'{\"gradient\": \"stabilised\"}'")
     a = ap.parse_args()
     res = []
     for n in a.across:
         try:
-            r = run(n, a.formulation, verbose=True)
+            r = run(n, a.formulation, verbose=True, extra=json.loads(a.set))
         except SolverDiverged as exc:
             print(f"a/dp = {n:3d}: DIVERGED ({exc})", flush=True)
             continue
         res.append(r)
         print(f"a/dp = {n:3d} (dp = {1e3 * r['dp']:.3f} mm, {r['n_fluid']} fluid, {r['steps']} "
               f"steps, {r['wall']:.0f} s): mean |rel. error| over T in [1, 3] = "
-              f"{100 * r['err']:.1f} % (signed mean {100 * r['bias']:+.1f} %)", flush=True)
+              f"{100 * r['err']:.1f} % (signed mean {100 * r['bias']:+.1f} %; furthest-particle "
+              f"front {100 * r['err_nearest']:.1f} %)", flush=True)
     if len(res) >= 3:
-        d1 = np.max(np.abs(res[-1]["Z_at_T"] - res[-2]["Z_at_T"]))
-        d0 = np.max(np.abs(res[-2]["Z_at_T"] - res[-3]["Z_at_T"]))
-        print(f"successive differences of Z(T) on [1, 3]: {d0:.4f} -> {d1:.4f} "
-              f"({'decreasing' if d1 < d0 else 'NOT decreasing'})")
+        r0, r1, r2 = res[-3:]
+        d0 = float(np.mean(np.abs(r1["Z_at_T"] - r0["Z_at_T"])))
+        d1 = float(np.mean(np.abs(r2["Z_at_T"] - r1["Z_at_T"])))
+        h = np.array([r0["dp"], r1["dp"], r2["dp"]]) / A
+        p = observed_order(h, (d0, d1))
+        print(f"mean |dZ| between successive resolutions on [1, 3]: {d0:.4f} -> {d1:.4f} "
+              f"({'decreasing' if d1 < d0 else 'NOT decreasing'}); observed order of Z(T) "
+              f"{p:.2f}")
+        errs = [100 * r["err"] for r in (r0, r1, r2)]
+        print("error vs experiment: " + " -> ".join(f"{e:.1f} %" for e in errs)
+              + (" (decreasing)" if errs[0] > errs[1] > errs[2] else " (NOT monotone)"))
 
 
 if __name__ == "__main__":

@@ -12,12 +12,16 @@ Run from the worktree root::
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from cosim.config import build_settings
-from solvers.mps import MPSSolver, Settings
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))   # this checkout's solvers/
+
+from cosim.config import build_settings  # noqa: E402
+from solvers.mps import MPSSolver, Settings  # noqa: E402
 
 
 def run(dp: float = 0.01, t_end: float = 2.0, formulation: str = "lownoise",

@@ -12,11 +12,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
+from pathlib import Path
 
 import numpy as np
 
-from cosim.config import build_settings
-from solvers.mps import MPSSolver, Settings
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))   # this checkout's solvers/
+
+from cosim.config import build_settings  # noqa: E402
+from solvers.mps import MPSSolver, Settings  # noqa: E402
 
 
 def run(dp: float = 0.02, width: float = 0.3, depth: float = 0.3, t_end: float = 0.5,

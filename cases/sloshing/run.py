@@ -10,13 +10,17 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from cosim.config import build_settings
-from cosim.waves import sloshing_frequency, zero_crossings
-from solvers.mps import MPSSolver, Settings
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))   # this checkout's solvers/
+
+from cosim.config import build_settings  # noqa: E402
+from cosim.waves import sloshing_frequency, zero_crossings  # noqa: E402
+from solvers.mps import MPSSolver, Settings  # noqa: E402
 
 
 def run(dp: float = 0.01, length: float = 1.0, h: float = 0.15, amplitude: float = 0.005,

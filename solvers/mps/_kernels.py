@@ -535,16 +535,16 @@ def surface_normal(pos, kind, indptr, indices, re, mask):
 
 
 @numba.njit(cache=True)
-def gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, det_min):
+def gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, eig_min, mask):
     """Inverse of the MPS gradient's moment matrix, the correction of Khayyer & Gotoh (2011,
-    J. Comput. Phys. 230:3093), on fluid particles:
+    J. Comput. Phys. 230:3093), on the particles with ``mask`` (fluid ones):
     ``M_i = (d/n0) sum_j w_ij (r_ij x r_ij) / r_ij^2`` over neighbours with
     ``kind[j] <= maxkind`` within re (``coef = d/n0``; M = I on the full square lattice), and
     ``grad_i = M_i^{-1} (d/n0) sum_j (p_j - p_i) r_ij w_ij / r_ij^2`` is exact for a linear
     field on any neighbourhood (e.g. the free surface's half support).
 
-    Where ``det M_i < det_min`` (few or collinear neighbours: spray) or on non-fluid particles
-    the correction is the identity.
+    Where the smaller eigenvalue of M_i is below ``eig_min`` (few or collinear neighbours:
+    spray, thin jets) or off the mask the correction is the identity.
 
     Returns (n, 3): the entries (C_xx, C_xz, C_zz) of the symmetric C_i = M_i^{-1}.
     """
@@ -553,7 +553,7 @@ def gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, det_min):
     for i in range(n):
         out[i, 0] = 1.0
         out[i, 2] = 1.0
-        if kind[i] != FLUID:
+        if not mask[i]:
             continue
         axx = 0.0
         axz = 0.0
@@ -575,7 +575,9 @@ def gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, det_min):
         axz *= coef
         azz *= coef
         det = axx * azz - axz * axz
-        if det >= det_min:
+        half = 0.5 * (axx + azz)
+        lmin = half - np.sqrt(max(half * half - det, 0.0))
+        if lmin >= eig_min and det > 0.0:
             out[i, 0] = azz / det
             out[i, 1] = -axz / det
             out[i, 2] = axx / det

@@ -169,7 +169,7 @@ def surface_normal(pos, kind, indptr, indices, re, mask):
     return out
 
 
-def gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, det_min):
+def gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, eig_min, mask):
     n = pos.shape[0]
     i, j, d, r = _pairs(pos, indptr, indices)
     w = weight(r, re, 0) * (kind[j] <= maxkind)
@@ -178,7 +178,9 @@ def gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, det_min):
     axz = coef * np.bincount(i, w * d[:, 0] * d[:, 1] / rs2, minlength=n)
     azz = coef * np.bincount(i, w * d[:, 1] ** 2 / rs2, minlength=n)
     det = axx * azz - axz**2
-    ok = (det >= det_min) & (kind == FLUID)
+    half = 0.5 * (axx + azz)
+    lmin = half - np.sqrt(np.maximum(half * half - det, 0.0))
+    ok = (lmin >= eig_min) & (det > 0) & mask
     ds = np.where(ok, det, 1.0)
     return np.column_stack([np.where(ok, azz / ds, 1.0), np.where(ok, -axz / ds, 0.0),
                             np.where(ok, axx / ds, 1.0)])

@@ -123,10 +123,13 @@ class Settings:
         "(p_j - p_i) sum multiplied by the inverse moment matrix of Khayyer & Gotoh 2011: exact "
         "for a linear field on a truncated neighbourhood such as the free surface); the last "
         "four give the dummies a pressure")
-    correction_det: float = param(0.2, doc="'corrected' gradient: no correction where the "
-                                  "moment matrix's determinant is below this (1 on the full "
-                                  "lattice, 0.43 on a flat free surface, 0 for collinear "
+    correction_min: float = param(0.3, doc="'corrected' gradient: no correction where the "
+                                  "moment matrix's smaller eigenvalue is below this (1 on the "
+                                  "full lattice, 0.5 on a flat free surface, 0 for collinear "
                                   "neighbours)", ge=0, lt=1)
+    correction_on: Literal["all", "surface"] = param(
+        "all", doc="'corrected' gradient: correct every fluid particle, or only the "
+        "free-surface ones (whose support is truncated)")
     repulsion: float = param(4.0, doc="'stabilised' gradient: strength of the short-range "
                              "repulsion 2 max(p_i - p_hat_i, floor) sum_(r<dp) (dp/r - 1) "
                              "e_ij/r_ij (in units of the offset form's)", gt=0)
@@ -549,8 +552,11 @@ class MPSSolver(Solver):
         grad = K.pressure_gradient(self.pos, self.p, self.p, self.kind, *self._nl, self.re_n,
                                    self.grad_coef, 0, maxkind)
         if self.grad_mode == 4:
+            mask = self.kind == K.FLUID
+            if s.correction_on == "surface":
+                mask &= self.surface
             c = K.gradient_correction(self.pos, self.kind, *self._nl, self.re_n, self.grad_coef,
-                                      maxkind, s.correction_det)
+                                      maxkind, s.correction_min, mask)
             gx = c[:, 0] * grad[:, 0] + c[:, 1] * grad[:, 1]
             grad[:, 1] = c[:, 1] * grad[:, 0] + c[:, 2] * grad[:, 1]
             grad[:, 0] = gx
