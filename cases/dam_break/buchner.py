@@ -77,6 +77,7 @@ def main() -> None:
     ap.add_argument("--dp", type=float, default=0.01)
     ap.add_argument("--formulation", nargs="+", default=["lownoise", "plain"])
     ap.add_argument("--set", default="{}", help="solver settings as JSON (both formulations)")
+    ap.add_argument("--save", default="", help="write t*, p* of each run to SAVE_<formulation>.npz")
     a = ap.parse_args()
     exp = read_csv("buchner_2002_dambreak_P1.csv")
     e = figures(exp[:, 0], exp[:, 1])
@@ -88,6 +89,8 @@ def main() -> None:
         except SolverDiverged as exc:
             print(f"{f:9s} dp = {a.dp} m: DIVERGED ({exc})", flush=True)
             continue
+        if a.save:
+            np.savez(f"{a.save}_{f}.npz", ts=r["ts"], ps=r["ps"])
         print(f"{f:9s} dp = {a.dp} m ({r['n_fluid']} fluid, {r['steps']} steps, "
               f"{r['wall']:.0f} s): first peak t* = {r['t_peak']:.3f} "
               f"({100 * (r['t_peak'] / e['t_peak'] - 1):+.1f} %, target 10 %), "

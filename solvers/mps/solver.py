@@ -121,21 +121,24 @@ class Settings:
         "'stabilised' (p_j - p_i plus a repulsion acting below dp only, see repulsion; "
         "stable on the square lattice in still water), 'corrected' ('stabilised' with the "
         "(p_j - p_i) sum multiplied by the inverse moment matrix of Khayyer & Gotoh 2011: exact "
-        "for a linear field on a truncated neighbourhood such as the free surface); the last "
-        "four give the dummies a pressure")
-    correction_min: float = param(0.3, doc="'corrected' gradient: no correction where the "
+        "for a linear field on a truncated neighbourhood such as the free surface; the lownoise "
+        "default); the last four give the dummies a pressure")
+    correction_min: float = param(0.45, doc="'corrected' gradient: no correction where the "
                                   "moment matrix's smaller eigenvalue is below this (1 on the "
                                   "full lattice, 0.5 on a flat free surface, 0 for collinear "
                                   "neighbours)", ge=0, lt=1)
     correction_on: Literal["all", "surface"] = param(
         "all", doc="'corrected' gradient: correct every fluid particle, or only the "
         "free-surface ones (whose support is truncated)")
-    repulsion: float = param(4.0, doc="'stabilised' gradient: strength of the short-range "
-                             "repulsion 2 max(p_i - p_hat_i, floor) sum_(r<dp) (dp/r - 1) "
-                             "e_ij/r_ij (in units of the offset form's)", gt=0)
-    repulsion_floor: float = param(2.0, doc="'stabilised' gradient: lower bound of the "
-                                   "repulsion's pressure scale, in rho g dp (keeps it on "
-                                   "the free surface, where p = 0)", ge=0)
+    repulsion: float = param(1.0, doc="'stabilised'/'corrected' gradient: the short-range "
+                             "repulsion is 2 max(repulsion (p_i - p_hat_i), floor) "
+                             "sum_(r<dp) (dp/r - 1) e_ij/r_ij; this is its factor on the "
+                             "pressure difference (in units of the offset form's; 4 made the "
+                             "dam-break impacts splash, see README)", gt=0)
+    repulsion_floor: float = param(8.0, doc="'stabilised'/'corrected' gradient: lower bound "
+                                   "of the repulsion's pressure scale, in rho g dp (sets it "
+                                   "in still water and on the free surface, where p = 0; 8 = "
+                                   "the former 4 x 2)", ge=0)
     surface_gradient: bool = param(True, doc="free-surface fluid particles: add the normal "
                                    "part of the pressure gradient once more (the one-sided sum "
                                    "gives half the normal gradient of a linear field: the top "
@@ -226,7 +229,7 @@ class MPSSolver(Solver):
         pick = lambda v, plain, low: (low if self.lownoise else plain) if v == "auto" else v
         self.grad_mode = {"plain": 0, "symmetric": 1, "offset": 2, "stabilised": 3,
                           "corrected": 4}[
-            pick(s.gradient, "plain", "stabilised")]
+            pick(s.gradient, "plain", "corrected")]
         self.mixed_source = pick(s.source, "density", "mixed") == "mixed"
         hl = pick(s.laplacian, "standard", "higher_order") == "higher_order"
         self.shift_coef = s.shifting
@@ -560,9 +563,11 @@ class MPSSolver(Solver):
             gx = c[:, 0] * grad[:, 0] + c[:, 1] * grad[:, 1]
             grad[:, 1] = c[:, 1] * grad[:, 0] + c[:, 2] * grad[:, 1]
             grad[:, 0] = gx
-        grad += s.repulsion * K.short_range_repulsion(
-            self.pos, self.p, phat, self.kind, *self._nl, s.dp, self.grad_coef,
-            s.repulsion_floor * s.rho * s.g * s.dp, maxkind)
+        # 2 max(repulsion (p_i - p_hat_i), floor): the kernel's max(p_i - p_hat_i, floor) of
+        # the scaled pressures
+        grad += K.short_range_repulsion(
+            self.pos, s.repulsion * self.p, s.repulsion * phat, self.kind, *self._nl, s.dp,
+            self.grad_coef, s.repulsion_floor * s.rho * s.g * s.dp, maxkind)
         if s.surface_gradient and self.grad_mode == 3:
             sf = self.surface & (self.kind == K.FLUID)
             if np.any(sf):

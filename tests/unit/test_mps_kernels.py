@@ -171,3 +171,37 @@ def test_surface_normal(cloud):
     np.testing.assert_allclose(a, R.surface_normal(*args), rtol=1e-10, atol=1e-12)
     nz = np.hypot(a[:, 0], a[:, 1])
     assert np.allclose(nz[mask & (nz > 0)], 1.0) and np.all(nz[~mask] == 0)
+
+
+def test_gradient_correction(cloud):
+    c = cloud
+    mask = c["kind"] == K.FLUID
+    mask[::4] = False
+    for eig_min in (0.0, 0.45):
+        args = (c["pos"], c["kind"], *c["nl"], 2.1 * DP, 0.3, 2, eig_min, mask)
+        a = K.gradient_correction(*args)
+        np.testing.assert_allclose(a, R.gradient_correction(*args), rtol=1e-10, atol=1e-12)
+    assert np.all(a[~mask] == [1.0, 0.0, 1.0])
+
+
+def test_corrected_gradient_is_exact_at_a_free_surface():
+    """On the top row (half support) the plain sum gives about half the normal gradient of a
+    linear field and a displaced top particle a spurious sideways one; times the inverse moment
+    matrix (Khayyer & Gotoh 2011) both are exact, for any linear field."""
+    lat = tank(DP, 0.2, -0.2, 0.0, (0.0, 0.2), 0.0, layers=4)
+    kind = np.zeros(len(lat.pos), np.int8)
+    pos = lat.pos[lat.kind == 0].copy()
+    kind = kind[: len(pos)]
+    top = np.nonzero((np.abs(pos[:, 1] + 0.5 * DP) < 1e-9) & (np.abs(pos[:, 0] - 0.1) < 3 * DP))
+    i = top[0][0]
+    pos[i, 0] += 0.2 * DP          # a displaced top-row particle
+    p = 1000 * 9.81 * (0.3 - pos[:, 1]) + 500.0 * pos[:, 0]
+    ip, ix = K.neighbour_list(pos, kind == 0, -0.1, -0.3, 0.034, 20, 20, 0.034)
+    n0, _ = lattice_constants(2.1 * DP, 0, DP)
+    g = K.pressure_gradient(pos, p, p, kind, ip, ix, 2.1 * DP, 2 / n0, 0, 2)
+    assert abs(g[top, 1].mean() + 9810.0) > 0.3 * 9810.0          # plain sum: far off
+    c = K.gradient_correction(pos, kind, ip, ix, 2.1 * DP, 2 / n0, 2, 0.3, kind == 0)
+    gx = c[:, 0] * g[:, 0] + c[:, 1] * g[:, 1]
+    gz = c[:, 1] * g[:, 0] + c[:, 2] * g[:, 1]
+    np.testing.assert_allclose(gz[top], -9810.0, rtol=1e-10)
+    np.testing.assert_allclose(gx[top], 500.0, rtol=1e-9)

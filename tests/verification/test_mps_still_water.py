@@ -1,46 +1,43 @@
-"""Still water stays still (issue 5; the noise that blocks the hybrid and the dam break).
+"""Still water stays still (issue 5; the noise that blocked the hybrid and the floating body).
 
-``test_stabilised_gradient_keeps_still_water_quiet``: H = 0.3 m, dp = 20 mm, 1 s, gradient
-"stabilised" (the fix of the square-lattice instability), max |u| <= 0.1 sqrt(g dp) (44 mm/s)
-and RMS <= 0.02 sqrt(g dp) (8.9 mm/s). Measured (every 0.05 s over 1 s) max 22.1 mm/s, RMS
-4.5 mm/s; the offset default gives 235 and 54 mm/s within 0.5 s, so the test can fail.
+Bound from the resolution: the velocity scale of a particle-size disturbance is sqrt(g dp)
+(0.31 m/s at dp = 10 mm); a quiet solver keeps the fluid at a few per cent of it (a particle
+then drifts well under dp/4 in 1 s). We ask, at every 0.05 s over 1 s, for
+max |u| <= 0.05 sqrt(g dp) (15.7 mm/s at dp = 10 mm) and RMS <= 0.01 sqrt(g dp) (3.1 mm/s).
 
-H = 0.5 m, dp = 25 mm, 1 s, the default (lownoise) formulation. Bound from the resolution: the
-velocity scale of a particle-size disturbance is sqrt(g dp) = 0.50 m/s; a quiet solver keeps
-the fluid at a few mm/s (a particle then drifts well under dp/4 in 1 s), so we ask for
-max |u| <= 0.05 sqrt(g dp) (25 mm/s) and the RMS <= 0.01 sqrt(g dp) (5 mm/s) at every 0.05 s.
+``test_corrected_gradient_keeps_still_water_quiet``: tank 0.3 x 0.3 m, dp = 10 mm, the default
+(lownoise) formulation, whose gradient is 'corrected' (the p_j - p_i sum times the inverse
+moment matrix, Khayyer & Gotoh 2011, plus the short-range repulsion). Measured 2026-12-14:
+max 10.0 mm/s, RMS 1.4 mm/s.
 
-KNOWN FAILURE (measured 2026-12-14). With the former default gradient "offset": max |u|
-15 mm/s at 0.1 s, then exponential growth (e-folding about 0.035 s ~ sqrt(dp / 2 g)) to
-0.18 m/s at 0.3 s and 0.98 m/s at 0.45 s; RMS 75 mm/s at 1 s. With "stabilised" (now the
-lownoise default): max 20-62 mm/s, RMS 2-12 mm/s, slowly growing, led by the free-surface top
-row at the side walls. Strict xfail: remove the marker when a fix makes it pass.
+``test_uncorrected_gradient_is_not_quiet`` shows that the test can fail: the same tank with the
+former default 'stabilised' gradient reaches max 78 mm/s, RMS 19 mm/s within 1 s (the free
+surface's top row, with half its support, has a negative sideways stiffness under the plain
+p_j - p_i sum and slides over the row below).
 """
 
 import math
 import sys
 from pathlib import Path
 
-import pytest
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "cases" / "hydrostatic"))
 import still_water  # noqa: E402
 
-
-@pytest.mark.xfail(strict=True, reason="known: still water not quiet (square-lattice "
-                   "instability under the repulsive pressure term, see cases/hydrostatic)")
-def test_still_water_is_quiet():
-    dp = 0.025
-    hist = still_water.run(dp=dp, width=0.5, depth=0.5, t_end=1.0)
-    scale = math.sqrt(9.81 * dp)
-    assert max(h[1] for h in hist) <= 0.05 * scale
-    assert max(h[2] for h in hist) <= 0.01 * scale
+DP = 0.01
+SCALE = math.sqrt(9.81 * DP)
 
 
-def test_stabilised_gradient_keeps_still_water_quiet():
-    dp = 0.02
-    hist = still_water.run(dp=dp, width=0.3, depth=0.3, t_end=1.0,
-                           settings={"gradient": "stabilised"})
-    scale = math.sqrt(9.81 * dp)
-    assert max(h[1] for h in hist) <= 0.1 * scale
-    assert max(h[2] for h in hist) <= 0.02 * scale
+def _speeds(settings):
+    hist = still_water.run(dp=DP, width=0.3, depth=0.3, t_end=1.0, settings=settings)
+    return max(h[1] for h in hist), max(h[2] for h in hist)
+
+
+def test_corrected_gradient_keeps_still_water_quiet():
+    umax, urms = _speeds({})
+    assert umax <= 0.05 * SCALE, f"max |u| {1e3 * umax:.1f} mm/s"
+    assert urms <= 0.01 * SCALE, f"rms |u| {1e3 * urms:.1f} mm/s"
+
+
+def test_uncorrected_gradient_is_not_quiet():
+    umax, urms = _speeds({"gradient": "stabilised"})
+    assert umax > 0.1 * SCALE and urms > 0.02 * SCALE
