@@ -112,11 +112,21 @@ def run(across: int = 40, formulation: str = "lownoise", t_star_end: float = 3.2
     err = float(np.mean(np.abs(zs - exp[sel, 1]) / exp[sel, 1]))
     bias = float(np.mean((zs - exp[sel, 1]) / exp[sel, 1]))
     zn = np.interp(exp[sel, 0], T, Zn)
+    # not the acceptance figure: the error after the best shift of the time origin (the gate
+    # of the experiment opens in finite time: its front lags from the start, data README)
+    shifts = np.linspace(0.0, 0.6, 61)
+    errs = [np.mean(np.abs(np.interp(exp[sel, 0] - d, T, Z) - exp[sel, 1]) / exp[sel, 1])
+            for d in shifts]
+    k = int(np.argmin(errs))
+    exp2 = read_csv("martin_moyce_1952_a1.125in.csv")
+    sel2 = (exp2[:, 0] >= 1.0) & (exp2[:, 0] <= 3.0)
+    err2 = float(np.mean(np.abs(np.interp(exp2[sel2, 0], T, Z) - exp2[sel2, 1]) / exp2[sel2, 1]))
     err_n = float(np.mean(np.abs(zn - exp[sel, 1]) / exp[sel, 1]))
     if verbose:
         for te, ze, zz, zq in zip(exp[sel, 0], exp[sel, 1], zs, zn, strict=True):
             print(f"  T = {te:5.3f}  Z exp {ze:5.3f}  MPS {zz:5.3f} (furthest particle {zq:5.3f})")
     return {"T": T, "Z": Z, "err": err, "bias": bias, "err_nearest": err_n, "wall": wall,
+            "shift": float(shifts[k]), "err_shifted": float(errs[k]), "err_small": err2,
             "steps": m.step_count, "n_fluid": m.n_fluid0, "dp": dp, "Z_at_T": zs,
             "T_exp": exp[sel, 0]}
 
@@ -139,7 +149,10 @@ def main() -> None:
         print(f"a/dp = {n:3d} (dp = {1e3 * r['dp']:.3f} mm, {r['n_fluid']} fluid, {r['steps']} "
               f"steps, {r['wall']:.0f} s): mean |rel. error| over T in [1, 3] = "
               f"{100 * r['err']:.1f} % (signed mean {100 * r['bias']:+.1f} %; furthest-particle "
-              f"front {100 * r['err_nearest']:.1f} %)", flush=True)
+              f"front {100 * r['err_nearest']:.1f} %)\n"
+              f"    vs the a = 1.125 in column: {100 * r['err_small']:.1f} %; vs 2.25 in after "
+              f"the best time-origin shift dT = {r['shift']:.2f}: {100 * r['err_shifted']:.1f} %",
+              flush=True)
     if len(res) >= 3:
         r0, r1, r2 = res[-3:]
         d0 = float(np.mean(np.abs(r1["Z_at_T"] - r0["Z_at_T"])))
