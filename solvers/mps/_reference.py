@@ -272,3 +272,20 @@ def state_ok(pos, vel, p, kind, x0, x1, z0, z1):
     fl = kind == FLUID
     inside = ((pos[:, 0] >= x0) & (pos[:, 0] <= x1) & (pos[:, 1] >= z0) & (pos[:, 1] <= z1))
     return bool(all_finite(pos, vel) and np.isfinite(p).all() and inside[fl].all())
+
+
+def gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, eig_min, mask):
+    n = pos.shape[0]
+    i, j, d, r = _pairs(pos, indptr, indices)
+    w = weight(r, re, 0) * (kind[j] <= maxkind)
+    rs2 = np.where(r > 0, r * r, 1.0)
+    axx = coef * np.bincount(i, w * d[:, 0] ** 2 / rs2, minlength=n)
+    axz = coef * np.bincount(i, w * d[:, 0] * d[:, 1] / rs2, minlength=n)
+    azz = coef * np.bincount(i, w * d[:, 1] ** 2 / rs2, minlength=n)
+    det = axx * azz - axz**2
+    half = 0.5 * (axx + azz)
+    lmin = half - np.sqrt(np.maximum(half * half - det, 0.0))
+    ok = (lmin >= eig_min) & (det > 0) & mask
+    ds = np.where(ok, det, 1.0)
+    return np.column_stack([np.where(ok, azz / ds, 1.0), np.where(ok, -axz / ds, 0.0),
+                            np.where(ok, axx / ds, 1.0)])
