@@ -933,3 +933,80 @@ def gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, eig_min, 
             out[i, 1] = -axz / det
             out[i, 2] = axx / det
     return out
+
+
+@numba.njit(cache=True, error_model="numpy")
+def corrected_gradient(pos, p, kind, indptr, indices, re, coef, maxkind, eig_min, mask, rs,
+                       rep, p_floor):
+    """The ``'corrected'`` pressure gradient in one pass over the pairs (fast path; the solver's
+    reference path calls the four kernels below one after the other, and this one gives bit
+    for bit their result): on fluid particles
+
+    ``grad_i = C_i g_i + 2 max(rep p_i - rep p_hat_i, p_floor) coef sum_(r<rs) (rs/r - 1)
+    r_ij / r_ij^2`` with ``g_i = coef sum_j (p_j - p_i) r_ij w_ij / r_ij^2``
+    (:func:`pressure_gradient` mode 0), ``C_i`` the inverse moment matrix where ``mask``
+    (:func:`gradient_correction`, Khayyer & Gotoh 2011), ``p_hat_i`` the neighbourhood minimum
+    over fluid and wall neighbours (:func:`neighbourhood_minimum`) and the short-range term of
+    :func:`short_range_repulsion` with the pressures scaled by ``rep``. Neighbours with
+    ``kind[j] <= maxkind`` (p_hat: fluid and wall). Zero on non-fluid particles.
+    """
+    n = pos.shape[0]
+    out = np.zeros((n, 2))
+    re2 = re * re
+    rs2 = rs * rs
+    for i in range(n):
+        if kind[i] != FLUID:
+            continue
+        xi = pos[i, 0]
+        zi = pos[i, 1]
+        pi = p[i]
+        v = pi
+        gx = 0.0
+        gz = 0.0
+        axx = 0.0
+        axz = 0.0
+        azz = 0.0
+        hx = 0.0
+        hz = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            dx = pos[j, 0] - xi
+            dz = pos[j, 1] - zi
+            r2 = dx * dx + dz * dz
+            if kind[j] <= WALL and r2 < re2 and p[j] < v:
+                v = p[j]
+            if kind[j] > maxkind:
+                continue
+            r = np.sqrt(r2)
+            w = _weight(r, re, 0)
+            if w != 0.0:
+                dpj = p[j] - pi
+                gx += dpj * dx * w / r2
+                gz += dpj * dz * w / r2
+                axx += w * dx * dx / r2
+                axz += w * dx * dz / r2
+                azz += w * dz * dz / r2
+            if 0.0 < r2 < rs2:
+                wr = rs / r - 1.0
+                hx += wr * dx / r2
+                hz += wr * dz / r2
+        gx = coef * gx
+        gz = coef * gz
+        c0 = 1.0
+        c1 = 0.0
+        c2 = 1.0
+        if mask[i]:
+            axx *= coef
+            axz *= coef
+            azz *= coef
+            det = axx * azz - axz * axz
+            half = 0.5 * (axx + azz)
+            lmin = half - np.sqrt(max(half * half - det, 0.0))
+            if lmin >= eig_min and det > 0.0:
+                c0 = azz / det
+                c1 = -axz / det
+                c2 = axx / det
+        s = 2.0 * max(rep * pi - rep * v, p_floor) * coef
+        out[i, 0] = (c0 * gx + c1 * gz) + s * hx
+        out[i, 1] = (c1 * gx + c2 * gz) + s * hz
+    return out

@@ -289,3 +289,18 @@ def gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, eig_min, 
     ds = np.where(ok, det, 1.0)
     return np.column_stack([np.where(ok, azz / ds, 1.0), np.where(ok, -axz / ds, 0.0),
                             np.where(ok, axx / ds, 1.0)])
+
+
+def corrected_gradient(pos, p, kind, indptr, indices, re, coef, maxkind, eig_min, mask, rs,
+                       rep, p_floor):
+    """The composition of the separate twins (as the solver's reference path does it)."""
+    phat = neighbourhood_minimum(pos, p, kind, indptr, indices, re)
+    g = pressure_gradient(pos, p, p, kind, indptr, indices, re, coef, 0, maxkind)
+    c = gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, eig_min,
+                            mask & (kind == FLUID))
+    out = np.column_stack([c[:, 0] * g[:, 0] + c[:, 1] * g[:, 1],
+                           c[:, 1] * g[:, 0] + c[:, 2] * g[:, 1]])
+    out += short_range_repulsion(pos, rep * p, rep * phat, kind, indptr, indices, rs, coef,
+                                 p_floor, maxkind)
+    out[kind != FLUID] = 0.0
+    return out

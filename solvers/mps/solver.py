@@ -573,7 +573,9 @@ class MPSSolver(Solver):
         # 4. pressure-gradient correction
         if self.grad_mode > 0:
             self._dummy_pressure()
-        phat = K.neighbourhood_minimum(self.pos, self.p, self.kind, *self._nl_n, self.re_n)
+        fused = self.grad_mode == 4 and not self.reference   # phat inside the fused kernel
+        phat = None if fused else K.neighbourhood_minimum(self.pos, self.p, self.kind,
+                                                          *self._nl_n, self.re_n)
         grad = self._gradient(phat)
         du = -(dt / s.rho) * grad[fl]
         self.vel[fl] += du
@@ -597,8 +599,9 @@ class MPSSolver(Solver):
         nf = int(np.count_nonzero(fl))
         return slice(0, nf) if fl[:nf].all() else fl
 
-    def _gradient(self, phat: np.ndarray) -> np.ndarray:
-        """Pressure gradient on the fluid particles (see Settings.gradient)."""
+    def _gradient(self, phat: np.ndarray | None) -> np.ndarray:
+        """Pressure gradient on the fluid particles (see Settings.gradient); ``phat`` the
+        neighbourhood minimum (None: the fused 'corrected' kernel computes it)."""
         s = self.settings
         maxkind = K.DUMMY if self.grad_mode > 0 else K.WALL
         if self.grad_mode < 3:
@@ -606,6 +609,14 @@ class MPSSolver(Solver):
                                        self.grad_coef, self.grad_mode, maxkind)
         # 'stabilised': (p_j - p_i) over re_n (exact for a linear field on a full
         # neighbourhood) + short-range repulsion below dp
+        if self.grad_mode == 4 and phat is None:
+            # the fast path: the four kernels below in one pass, bit for bit the same
+            mask = self.kind == K.FLUID
+            if s.correction_on == "surface":
+                mask &= self.surface
+            return K.corrected_gradient(self.pos, self.p, self.kind, *self._nl_n, self.re_n,
+                                        self.grad_coef, maxkind, s.correction_min, mask, s.dp,
+                                        s.repulsion, s.repulsion_floor * s.rho * s.g * s.dp)
         grad = K.pressure_gradient(self.pos, self.p, self.p, self.kind, *self._nl_n, self.re_n,
                                    self.grad_coef, 0, maxkind)
         if self.grad_mode == 4:

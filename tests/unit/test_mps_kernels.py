@@ -342,3 +342,34 @@ def test_corrected_gradient_is_exact_at_a_free_surface():
     gz = c[:, 1] * g[:, 0] + c[:, 2] * g[:, 1]
     np.testing.assert_allclose(gz[top], -9810.0, rtol=1e-10)
     np.testing.assert_allclose(gx[top], 500.0, rtol=1e-9)
+
+
+@pytest.mark.parametrize("surface_only", [False, True])
+def test_corrected_gradient_fused_is_the_separate_kernels_bit_for_bit(cloud, surface_only):
+    """The one-pass 'corrected' gradient equals, bit for bit, the four kernels the reference
+    path calls (minimum, gradient, correction, repulsion), and its twin."""
+    c = cloud
+    pos = c["pos"].copy()
+    pos[10] = pos[11] + np.array([0.6 * DP, 0.1 * DP])   # a pair inside the repulsion radius
+    ip, ix = K.neighbour_list(pos, c["active"], c["box"][0], c["box"][1], c["rc"], c["ncx"],
+                              c["ncz"], c["rc"])
+    p, kind = c["p"], c["kind"]
+    re, coef, maxkind, eig, rep, floor = 2.1 * DP, 0.3, 2, 0.45, 1.5, 40.0
+    mask = kind == K.FLUID
+    if surface_only:
+        mask &= c["surface"]
+    fused = K.corrected_gradient(pos, p, kind, ip, ix, re, coef, maxkind, eig, mask, DP, rep,
+                                 floor)
+    phat = K.neighbourhood_minimum(pos, p, kind, ip, ix, re)
+    g = K.pressure_gradient(pos, p, p, kind, ip, ix, re, coef, 0, maxkind)
+    cc = K.gradient_correction(pos, kind, ip, ix, re, coef, maxkind, eig, mask)
+    gx = cc[:, 0] * g[:, 0] + cc[:, 1] * g[:, 1]
+    g[:, 1] = cc[:, 1] * g[:, 0] + cc[:, 2] * g[:, 1]
+    g[:, 0] = gx
+    g += K.short_range_repulsion(pos, rep * p, rep * phat, kind, ip, ix, DP, coef, floor,
+                                 maxkind)
+    np.testing.assert_array_equal(fused, g)
+    np.testing.assert_allclose(fused, R.corrected_gradient(pos, p, kind, ip, ix, re, coef,
+                                                           maxkind, eig, mask, DP, rep, floor),
+                               rtol=1e-10, atol=1e-9 * np.abs(fused).max())
+    assert np.abs(fused[10]).sum() > 0 and np.abs(fused[kind != K.FLUID]).max() == 0
