@@ -1,15 +1,20 @@
 """Dam break: surge front against Martin & Moyce (1952), a = 2.25 in (coarse version of
 cases/dam_break/martin_moyce.py, issue 5 acceptance 2).
 
-Coarse: 10 particles across the column, plain formulation (the low-noise one's front runs ahead
-at finer resolution, see solvers/mps/README.md). The front is resolved to +-dp/2 = 0.05 a
-(1.5-3 % of Z), and MPS fronts lead this experiment by about 12 % on average (the gate is lifted
-in finite time in the experiment; data README); so we ask for a mean relative error over
-T in [1, 3] below 20 % and a front that leads (positive mean signed error).
+The front is resolved to +-dp/2 = 0.05 a at 10 particles across (1.5-3 % of Z), and MPS fronts
+lead this experiment by about 12 % on average (the gate is lifted in finite time in the
+experiment, so its front lags from the start; data README); so we ask for a mean relative error
+over T in [1, 3] below 20 % and a front that leads (positive mean signed error).
+
+Convergence (lownoise, the default): 10, 15, 20 particles across; the mean |Z_h - Z_h'| over
+T in [1, 3] between successive resolutions must shrink and the observed order must be > 0.5.
+Measured 2026-12-14: 0.071 -> 0.031, order 1.41; errors 12.1, 14.7, 14.1 %.
 """
 
 import sys
 from pathlib import Path
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "cases" / "dam_break"))
 import martin_moyce  # noqa: E402
@@ -20,3 +25,21 @@ def test_surge_front_coarse():
     assert r["err"] <= 0.20
     assert r["bias"] > 0.0
     assert r["Z"][-1] > 3.0    # the front did travel: Z(T = 3.2) > 3 (experiment ~ 4)
+
+
+def test_surge_front_converges_lownoise():
+    res = [martin_moyce.run(n, "lownoise") for n in (10, 15, 20)]
+    for r in res:
+        assert r["err"] <= 0.20 and r["bias"] > 0.0
+    d0 = float(np.mean(np.abs(res[1]["Z_at_T"] - res[0]["Z_at_T"])))
+    d1 = float(np.mean(np.abs(res[2]["Z_at_T"] - res[1]["Z_at_T"])))
+    assert d1 < d0
+    h = np.array([r["dp"] for r in res])
+    assert martin_moyce.observed_order(h, (d0, d1)) > 0.5
+
+
+def test_observed_order_recovers_a_known_order():
+    h = np.array([0.1, 1 / 15, 0.05])
+    u = 1.0 + 0.7 * h**1.5
+    p = martin_moyce.observed_order(h, (abs(u[1] - u[0]), abs(u[2] - u[1])))
+    assert abs(p - 1.5) < 1e-6
