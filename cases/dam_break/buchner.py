@@ -7,7 +7,9 @@ t* in [3.5, 5] within 15 %, impulse over [2.4, 5.5] within 15 %; the plain formu
 figures reported beside them.
 
 The probe is the mean pressure of the fluid and wall particles within 2.1 dp of the sensor point
-on the wall; the series is smoothed by a running mean over 0.05 in t* before the peak is taken.
+on the wall (a transducer integrates over its face), averaged in time over each output interval
+of 0.01 in t* (2.5 ms; ``--instantaneous``: the value at the output time, as in session 1);
+the series is smoothed by a running mean over 0.05 in t* before the peak is taken.
 The first impact peak is the largest p* in t* in [2, 3.5].
 
     OMP_NUM_THREADS=1 python cases/dam_break/buchner.py --dp 0.01 --formulation lownoise plain
@@ -51,7 +53,10 @@ def figures(ts: np.ndarray, ps: np.ndarray) -> dict:
 
 
 def run(dp: float = 0.01, formulation: str = "lownoise", t_star_end: float = 5.6,
-        extra: dict | None = None) -> dict:
+        extra: dict | None = None, average: bool = True) -> dict:
+    """Run the Buchner dam break; p* at P1 every 0.01 in t*. ``average``: each output is the
+    time mean of the probe over the sub-steps since the last output (2.5 ms; a transducer
+    integrates in time as over its face), else the value at the output time."""
     s = build_settings(Settings, {
         "dp": dp, "formulation": formulation,
         "tank": {"length": L, "depth": H, "water_x1": W, "wall_height": WALL},
@@ -63,9 +68,18 @@ def run(dp: float = 0.01, formulation: str = "lownoise", t_star_end: float = 5.6
     ts, ps = [], []
     t0 = time.perf_counter()
     while m.time < t_star_end / scale - 1e-12:
-        m.advance(out_dt)
+        if average:
+            t_out, acc = m.time + out_dt, 0.0
+            while m.time < t_out - 1e-12:
+                h = min(m.max_stable_dt(), t_out - m.time)
+                m.advance(h)
+                acc += h * np.nan_to_num(m.probe_pressure(L, -H + ZP))
+            p = acc / out_dt
+        else:
+            m.advance(out_dt)
+            p = m.probe_pressure(L, -H + ZP)
         ts.append(m.time * scale)
-        ps.append(m.probe_pressure(L, -H + ZP) / (s.rho * G * H))
+        ps.append(p / (s.rho * G * H))
     r = figures(np.array(ts), np.nan_to_num(np.array(ps)))
     r.update(wall=time.perf_counter() - t0, steps=m.step_count, n_fluid=m.n_fluid0,
              ts=np.array(ts), ps=np.array(ps))
@@ -77,6 +91,8 @@ def main() -> None:
     ap.add_argument("--dp", type=float, default=0.01)
     ap.add_argument("--formulation", nargs="+", default=["lownoise", "plain"])
     ap.add_argument("--set", default="{}", help="solver settings as JSON (both formulations)")
+    ap.add_argument("--instantaneous", action="store_true",
+                    help="probe value at the output times instead of the mean over each interval")
     ap.add_argument("--save", default="", help="write t*, p* of each run to SAVE_<formulation>.npz")
     a = ap.parse_args()
     exp = read_csv("buchner_2002_dambreak_P1.csv")
@@ -85,7 +101,7 @@ def main() -> None:
           f"{e['plateau']:.3f}, impulse {e['impulse']:.3f}")
     for f in a.formulation:
         try:
-            r = run(a.dp, f, extra=json.loads(a.set))
+            r = run(a.dp, f, extra=json.loads(a.set), average=not a.instantaneous)
         except SolverDiverged as exc:
             print(f"{f:9s} dp = {a.dp} m: DIVERGED ({exc})", flush=True)
             continue
