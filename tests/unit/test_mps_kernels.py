@@ -171,3 +171,205 @@ def test_surface_normal(cloud):
     np.testing.assert_allclose(a, R.surface_normal(*args), rtol=1e-10, atol=1e-12)
     nz = np.hypot(a[:, 0], a[:, 1])
     assert np.allclose(nz[mask & (nz > 0)], 1.0) and np.all(nz[~mask] == 0)
+
+
+@pytest.fixture(scope="module")
+def ppe_system(cloud):
+    """A PPE matrix of the perturbed cloud, its packed AMG hierarchy and a right-hand side."""
+    import pyamg
+    import scipy.sparse as sp
+
+    from solvers.mps.pressure import pack_hierarchy
+    c = cloud
+    ip, ix, dat = K.ppe_matrix(c["pos"], c["kind"], c["surface"], c["m"], *c["nl"], 3.1 * DP,
+                               1, 2.5, 1e-3, 7.0)
+    a = sp.csr_matrix((dat, ix, ip))
+    np.random.seed(1)  # noqa: NPY002 (pyamg's set-up draws from the legacy generator)
+    ml = pyamg.smoothed_aggregation_solver(a, symmetry="symmetric", max_coarse=10,
+                                           strength=("symmetric", {"theta": 0.05}))
+    assert len(ml.levels) >= 3    # the cycle visits an intermediate level
+    h = pack_hierarchy(ml)
+    b = np.random.default_rng(2).normal(size=a.shape[0])
+    return a, h, b
+
+
+def test_amg_vcycle(ppe_system):
+    a, h, b = ppe_system
+    u = (a.indptr.view(np.uint32), a.indices.view(np.uint32), a.data)
+    ntot = int(h[0][-1, 1] + h[0][-1, 0])
+    x1 = np.empty_like(b)
+    x2 = np.empty_like(b)
+    K.amg_vcycle(*u, 1.0 / a.diagonal(), h, b, x1, np.zeros(ntot), np.zeros(ntot))
+    R.amg_vcycle(*u, None, h, b, x2, None, None)
+    np.testing.assert_allclose(x1, x2, rtol=1e-10, atol=1e-12 * np.abs(x2).max())
+    # symmetric preconditioner: y.M x = x.M y
+    y = np.random.default_rng(3).normal(size=b.size)
+    my = np.empty_like(b)
+    K.amg_vcycle(*u, 1.0 / a.diagonal(), h, y, my, np.zeros(ntot), np.zeros(ntot))
+    assert abs(y @ x1 - b @ my) < 1e-10 * abs(y @ x1)
+
+
+def test_amg_pcg(ppe_system):
+    import scipy.sparse.linalg as spla
+    a, h, b = ppe_system
+    u = (a.indptr.view(np.uint32), a.indices.view(np.uint32), a.data)
+    x0 = np.zeros_like(b)
+    x1, it1, res1, ok1 = K.amg_pcg(*u, b, x0, 1e-8, 200, h)
+    x2, it2, res2, ok2 = R.amg_pcg(*u, b, x0, 1e-8, 200, h)
+    assert ok1 and ok2 and res1 < 1e-8 and abs(it1 - it2) <= 1 and it1 > 2
+    exact = spla.spsolve(a.tocsc(), b)
+    np.testing.assert_allclose(x1, exact, rtol=0, atol=1e-6 * np.abs(exact).max())
+    np.testing.assert_allclose(x1, x2, rtol=0, atol=1e-7 * np.abs(exact).max())
+    # a solve that cannot reach the tolerance reports it
+    _, it, res, ok = K.amg_pcg(*u, b, x0, 1e-14, 1, h)
+    assert not ok and it == 1 and res > 1e-14
+
+
+def test_split_neighbour_list_gives_the_same_kernels_bit_for_bit(cloud):
+    """The sub-lists within re_n and re_lap: equal to their twin, and every kernel of radius
+    <= the sub-list's gives exactly the full list's result on them (the solver's fast path
+    relies on this)."""
+    c = cloud
+    pos, kind, nl = c["pos"], c["kind"], c["nl"]
+    perm = K.row_sort_permutation(*nl)
+    np.testing.assert_array_equal(perm, R.row_sort_permutation(*nl))
+    full = nl
+    nl = (nl[0], nl[1][perm])        # rows sorted by index, as the solver's fast path has
+    ip1, ix1, ip2, ix2 = K.split_neighbour_list(pos, *nl, 2.1 * DP, 3.1 * DP)
+    ref = R.split_neighbour_list(pos, *nl, 2.1 * DP, 3.1 * DP)
+    for a, b in zip((ip1, ix1, ip2, ix2), ref, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert 0 < ix1.size < ix2.size < nl[1].size
+    s1, s2 = (ip1, ix1), (ip2, ix2)
+    eq = np.testing.assert_array_equal
+    re = 2.1 * DP
+    eq(K.number_density(pos, *s1, re, 0), K.number_density(pos, *nl, re, 0))
+    mask = np.ones(len(pos), bool)
+    eq(K.neighbour_asymmetry(pos, *s1, re, mask), K.neighbour_asymmetry(pos, *nl, re, mask))
+    eq(K.divergence(pos, c["vel"], kind, *s1, re, 0.3), K.divergence(pos, c["vel"], kind, *nl,
+                                                                      re, 0.3))
+    ph = K.neighbourhood_minimum(pos, c["p"], kind, *s1, re)
+    eq(ph, K.neighbourhood_minimum(pos, c["p"], kind, *nl, re))
+    for mode in (0, 1, 2):
+        eq(K.pressure_gradient(pos, c["p"], ph, kind, *s1, re, 0.3, mode, 2),
+           K.pressure_gradient(pos, c["p"], ph, kind, *nl, re, 0.3, mode, 2))
+    eq(K.short_range_repulsion(pos, c["p"], ph, kind, *s1, DP, 0.3, 5.0, 2),
+       K.short_range_repulsion(pos, c["p"], ph, kind, *nl, DP, 0.3, 5.0, 2))
+    eq(K.surface_normal(pos, kind, *s1, re, mask), K.surface_normal(pos, kind, *nl, re, mask))
+    eq(K.gradient_correction(pos, kind, *s1, re, 0.3, 2, 0.45, mask),
+       K.gradient_correction(pos, kind, *nl, re, 0.3, 2, 0.45, mask))
+    for ktype in (0, 1):
+        a = K.ppe_matrix(pos, kind, c["surface"], c["m"], *s2, 3.1 * DP, ktype, 2.5, 1e-3, 7.0)
+        b = K.ppe_matrix(pos, kind, c["surface"], c["m"], *nl, 3.1 * DP, ktype, 2.5, 1e-3, 7.0)
+        for u, v in zip(a, b, strict=True):
+            eq(u, v)
+        # the original list order: the same pattern; the diagonal sums in another order
+        o = K.ppe_matrix(pos, kind, c["surface"], c["m"], *full, 3.1 * DP, ktype, 2.5, 1e-3,
+                         7.0)
+        eq(a[0], o[0])
+        eq(a[1], o[1])
+        np.testing.assert_allclose(a[2], o[2], rtol=1e-14, atol=0)
+        # the one-pass kernel for sorted rows: the same matrix, and its twin
+        f = K.ppe_matrix_sorted(pos, kind, c["surface"], c["m"], *s2, 3.1 * DP, ktype, 2.5,
+                                1e-3, 7.0)
+        r = R.ppe_matrix_sorted(pos, kind, c["surface"], c["m"], *s2, 3.1 * DP, ktype, 2.5,
+                                1e-3, 7.0)
+        assert f[0].dtype == f[1].dtype == np.uint32
+        eq(f[0], a[0])
+        eq(f[1], a[1])
+        eq(f[2], a[2])
+        eq(f[0], r[0])
+        eq(f[1], r[1])
+        np.testing.assert_allclose(f[2], r[2], rtol=1e-13, atol=0)
+
+
+def test_state_checks(cloud):
+    c = cloud
+    pos, vel, p, kind = c["pos"].copy(), c["vel"].copy(), c["p"].copy(), c["kind"]
+    box = (-0.05, 0.25, -0.15, 0.1)
+    fl = np.nonzero(kind == K.FLUID)[0]
+    cases = []
+    for what in ("ok", "nan_pos", "inf_vel", "nan_p", "out", "wall_out"):
+        q, v, pp = pos.copy(), vel.copy(), p.copy()
+        if what == "nan_pos":
+            q[5, 1] = np.nan
+        elif what == "inf_vel":
+            v[7, 0] = np.inf
+        elif what == "nan_p":
+            pp[9] = np.nan
+        elif what == "out":
+            q[fl[4], 0] = 0.3
+        elif what == "wall_out":
+            q[np.nonzero(kind == K.WALL)[0][0], 0] = 0.3     # only fluid must stay inside
+        cases.append((what, K.state_ok(q, v, pp, kind, *box), R.state_ok(q, v, pp, kind, *box),
+                      K.all_finite(q, v), R.all_finite(q, v)))
+    got = {w: (a, b, f1, f2) for w, a, b, f1, f2 in cases}
+    assert got["ok"] == (True, True, True, True) and got["wall_out"][:2] == (True, True)
+    for w in ("nan_pos", "inf_vel", "nan_p", "out"):
+        assert got[w][0] is False and got[w][1] is False
+    assert got["nan_pos"][2:] == (False, False) and got["nan_p"][2:] == (True, True)
+
+
+def test_gradient_correction(cloud):
+    c = cloud
+    mask = c["kind"] == K.FLUID
+    mask[::4] = False
+    for eig_min in (0.0, 0.45):
+        args = (c["pos"], c["kind"], *c["nl"], 2.1 * DP, 0.3, 2, eig_min, mask)
+        a = K.gradient_correction(*args)
+        np.testing.assert_allclose(a, R.gradient_correction(*args), rtol=1e-10, atol=1e-12)
+    assert np.all(a[~mask] == [1.0, 0.0, 1.0])
+
+
+def test_corrected_gradient_is_exact_at_a_free_surface():
+    """On the top row (half support) the plain sum gives about half the normal gradient of a
+    linear field and a displaced top particle a spurious sideways one; times the inverse moment
+    matrix (Khayyer & Gotoh 2011) both are exact, for any linear field."""
+    lat = tank(DP, 0.2, -0.2, 0.0, (0.0, 0.2), 0.0, layers=4)
+    kind = np.zeros(len(lat.pos), np.int8)
+    pos = lat.pos[lat.kind == 0].copy()
+    kind = kind[: len(pos)]
+    top = np.nonzero((np.abs(pos[:, 1] + 0.5 * DP) < 1e-9) & (np.abs(pos[:, 0] - 0.1) < 3 * DP))
+    i = top[0][0]
+    pos[i, 0] += 0.2 * DP          # a displaced top-row particle
+    p = 1000 * 9.81 * (0.3 - pos[:, 1]) + 500.0 * pos[:, 0]
+    ip, ix = K.neighbour_list(pos, kind == 0, -0.1, -0.3, 0.034, 20, 20, 0.034)
+    n0, _ = lattice_constants(2.1 * DP, 0, DP)
+    g = K.pressure_gradient(pos, p, p, kind, ip, ix, 2.1 * DP, 2 / n0, 0, 2)
+    assert abs(g[top, 1].mean() + 9810.0) > 0.3 * 9810.0          # plain sum: far off
+    c = K.gradient_correction(pos, kind, ip, ix, 2.1 * DP, 2 / n0, 2, 0.3, kind == 0)
+    gx = c[:, 0] * g[:, 0] + c[:, 1] * g[:, 1]
+    gz = c[:, 1] * g[:, 0] + c[:, 2] * g[:, 1]
+    np.testing.assert_allclose(gz[top], -9810.0, rtol=1e-10)
+    np.testing.assert_allclose(gx[top], 500.0, rtol=1e-9)
+
+
+@pytest.mark.parametrize("surface_only", [False, True])
+def test_corrected_gradient_fused_is_the_separate_kernels_bit_for_bit(cloud, surface_only):
+    """The one-pass 'corrected' gradient equals, bit for bit, the four kernels the reference
+    path calls (minimum, gradient, correction, repulsion), and its twin."""
+    c = cloud
+    pos = c["pos"].copy()
+    pos[10] = pos[11] + np.array([0.6 * DP, 0.1 * DP])   # a pair inside the repulsion radius
+    ip, ix = K.neighbour_list(pos, c["active"], c["box"][0], c["box"][1], c["rc"], c["ncx"],
+                              c["ncz"], c["rc"])
+    p, kind = c["p"], c["kind"]
+    re, coef, maxkind, eig, rep, floor = 2.1 * DP, 0.3, 2, 0.45, 1.5, 40.0
+    mask = kind == K.FLUID
+    if surface_only:
+        mask &= c["surface"]
+    fused = K.corrected_gradient(pos, p, kind, ip, ix, re, coef, maxkind, eig, mask, DP, rep,
+                                 floor)
+    phat = K.neighbourhood_minimum(pos, p, kind, ip, ix, re)
+    g = K.pressure_gradient(pos, p, p, kind, ip, ix, re, coef, 0, maxkind)
+    cc = K.gradient_correction(pos, kind, ip, ix, re, coef, maxkind, eig, mask)
+    gx = cc[:, 0] * g[:, 0] + cc[:, 1] * g[:, 1]
+    g[:, 1] = cc[:, 1] * g[:, 0] + cc[:, 2] * g[:, 1]
+    g[:, 0] = gx
+    g += K.short_range_repulsion(pos, rep * p, rep * phat, kind, ip, ix, DP, coef, floor,
+                                 maxkind)
+    np.testing.assert_array_equal(fused, g)
+    np.testing.assert_allclose(fused, R.corrected_gradient(pos, p, kind, ip, ix, re, coef,
+                                                           maxkind, eig, mask, DP, rep, floor),
+                               rtol=1e-10, atol=1e-9 * np.abs(fused).max())
+    assert np.abs(fused[10]).sum() > 0 and np.abs(fused[kind != K.FLUID]).max() == 0
