@@ -26,7 +26,8 @@ from cosim.config import build_settings  # noqa: E402
 from solvers.mps import MPSSolver, Settings  # noqa: E402
 
 
-def measure(tab: dict, steps: int, repeat: int, dt: float) -> tuple[int, int, float, dict]:
+def measure(tab: dict, steps: int, repeat: int,
+            dt: float) -> tuple[int, int, float, dict, float]:
     m = MPSSolver(build_settings(Settings, tab))
     m.initialize(0.0)
     m.advance(10 * dt)            # compile and warm up
@@ -34,13 +35,13 @@ def measure(tab: dict, steps: int, repeat: int, dt: float) -> tuple[int, int, fl
     best = None
     for _ in range(repeat):
         m.timings.clear()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(steps):
             m.advance(dt)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         if best is None or wall < best[0]:
-            best = (wall, dict(m.timings))
-    return nf, int(m.pos.shape[0]), best[0], best[1]
+            best = (wall, dict(m.timings), cpu)
+    return nf, int(m.pos.shape[0]), best[0], best[1], best[2]
 
 
 def main() -> None:
@@ -56,16 +57,17 @@ def main() -> None:
     rows = []
     for label, t in (("with body", tab), ("without body",
                                           {k: v for k, v in tab.items() if k != "body"})):
-        nf, n, wall, tim = measure(t, a.steps, a.repeat, dt)
-        rows.append((label, nf, n, wall, tim))
-    for label, nf, n, wall, _ in rows:
+        nf, n, wall, tim, cpu = measure(t, a.steps, a.repeat, dt)
+        rows.append((label, nf, n, wall, tim, cpu))
+    for label, nf, n, wall, _, cpu in rows:
         print(f"{label:13s}: {nf} fluid particles ({n} with walls), {a.steps} steps of {dt:g} s, "
-              f"best of {a.repeat}: {1e3 * wall / a.steps:.1f} ms/step, "
-              f"{nf * a.steps / wall:,.0f} particle-steps/s (target >= 400,000)")
+              f"best of {a.repeat}: {1e3 * wall / a.steps:.1f} ms/step wall, "
+              f"{nf * a.steps / wall:,.0f} particle-steps/s (target >= 400,000); CPU "
+              f"{1e3 * cpu / a.steps:.1f} ms/step = {nf * a.steps / cpu:,.0f} particle-steps/s")
     stages = sorted(rows[0][4].items(), key=lambda kv: -kv[1])
     print("stages with the body (ms/step): "
           + ", ".join(f"{k} {1e3 * v / a.steps:.1f}" for k, v in stages))
-    print(f"the body costs {100 * (rows[0][3] / rows[1][3] - 1):+.1f} % of the step "
+    print(f"the body costs {100 * (rows[0][5] / rows[1][5] - 1):+.1f} % of the step's CPU time "
           f"(same run, noisy machine: compare repeats)")
 
 

@@ -83,6 +83,25 @@ def period_and_damping(t: np.ndarray, y: np.ndarray, window: float, guess: float
     return 2 * math.pi / wn, float(zeta), float(y_eq), rms
 
 
+def extrema_period(t: np.ndarray, y: np.ndarray, t_max: float = 2.0) -> tuple[float, float]:
+    """Damped period from the first extrema of the record: (time from the first to the third
+    extremum, i.e. first maximum to second maximum; twice the time from the first to the second
+    extremum). NaN when there are fewer extrema."""
+    sel = (t > 0.02) & (t <= t_max)
+    tt, yy = t[sel], y[sel]
+    d = np.diff(yy)
+    k = np.nonzero(d[:-1] * d[1:] < 0)[0] + 1
+    # keep extrema of a real swing (half range above 10 % of the first excursion)
+    keep = []
+    for i in k:
+        if not keep or abs(yy[i] - yy[keep[-1]]) > 0.1 * abs(yy[k[0]] - y[0]):
+            keep.append(i)
+    te = tt[keep]
+    p1 = float(te[2] - te[0]) if len(te) >= 3 else float("nan")
+    p2 = float(2 * (te[1] - te[0])) if len(te) >= 2 else float("nan")
+    return p1, p2
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dp", type=float, nargs="+", default=[0.02, 0.01])
@@ -124,6 +143,11 @@ def main() -> None:
             window = a.heave_window if mode == "heave" else a.roll_window
             per, zeta, y_eq, rms = period_and_damping(res["t"], y, window,
                                                       0.8 if mode == "heave" else 0.9)
+            pe, ph = extrema_period(res["t"], y)
+            found[("ext", mode, dp)] = pe
+            print(f"      damped period from the extrema: first to third {pe:.3f} s, twice "
+                  f"first to second {ph:.3f} s; the fit's damped period "
+                  f"{per / math.sqrt(1 - zeta * zeta):.3f} s")
             if mode == "roll":
                 print(f"      largest roll {math.degrees(np.abs(y).max()):.2f} deg")
             found[(mode, dp)] = per
@@ -160,6 +184,9 @@ def main() -> None:
             print(f"heave: initial added mass {', '.join(f'{x:.1f}' for x in q)} kg/m; "
                   f"difference {100 * abs(q[-1] - q[0]) / q[-1]:.1f} %")
         if len(a.dp) >= 2:
+            q = [found[("ext", mode, dp)] for dp in a.dp]
+            print(f"{mode}: damped periods from the extrema {', '.join(f'{x:.3f}' for x in q)} "
+                  f"s; difference {100 * abs(q[-1] - q[0]) / q[-1]:.1f} %")
             p = [found[(mode, dp)] for dp in a.dp]
             dev = abs(p[-1] - p[0]) / p[-1]
             print(f"{mode}: periods {', '.join(f'{x:.3f}' for x in p)} s; difference "
