@@ -107,7 +107,7 @@ def main() -> None:
     ap.add_argument("--dp", type=float, nargs="+", default=[0.02, 0.01])
     ap.add_argument("--t-end", type=float, default=4.0)
     ap.add_argument("--heave", type=float, default=0.2, help="initial extra draft / D")
-    ap.add_argument("--roll-rate", type=float, default=1.2,
+    ap.add_argument("--roll-rate", type=float, default=2.4,
                     help="initial roll rate, rad/s (from upright; ~10 deg of roll)")
     ap.add_argument("--modes", nargs="+", default=["heave", "roll"])
     ap.add_argument("--reuse", action="store_true", help="analyse the stored runs in out/")

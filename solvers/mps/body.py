@@ -40,7 +40,7 @@ heave ``rho pi B^2 / 8`` (a plate of width B), sway ``rho pi D^2 / 2`` (a plate 
 roll ``rho pi B^4 / 256`` (a plate of width B turning about its centre). What it costs: a lag
 of a few sub-steps (~ms) in the response to a change of load. Measured
 (``tests/verification/test_mps_body_deck.py``): a 16 kg/m box whose heave added mass is
-~36 kg/m, plain explicit exchange: the load per output jumps between 1.4 and 2.3 Mg and the box
+~36 kg/m, plain explicit exchange: the load per output jumps between 1.1 and 2.4 Mg and the box
 hardly moves; with the default coupling mass the load stays within 0.97..1.04 Mg.
 """
 
