@@ -34,6 +34,7 @@ def main() -> None:
     ap.add_argument("--t-end", type=float, default=8.0)
     ap.add_argument("--periods", type=float, default=3.0)
     ap.add_argument("--full", action="store_true", help="dp = 5 mm (case_paper.toml)")
+    ap.add_argument("--png", default="", help="write a snapshot around the body at the end")
     a = ap.parse_args()
     case = "case_paper.toml" if a.full else "case_paper_coarse.toml"
     tab = table(case, "upper", tank={"bottom": "wall"})
@@ -72,6 +73,39 @@ def main() -> None:
     print(f"  fluid particles on deck at the end: "
           f"{int(np.count_nonzero((np.abs(xb) < half_b) & (zb > fb)))}")
     save(OUT / f"waves_dp{dp:g}.npz", res)
+    if a.png:
+        snapshot_png(m, a.png, fb)
+
+
+def snapshot_png(m, path: str, fb: float) -> None:
+    """Particles around the body at the end of the run: fluid (blue; on deck: dark blue), body
+    (red), walls (grey)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    snap = m.snapshot()
+    x, z = snap["points"].T
+    xc = m.body.xg[0]
+    near = np.abs(x - xc) < 0.6
+    fig, ax = plt.subplots(figsize=(10, 4))
+    fl = near & (snap["kind"] == 0)
+    bd = near & (snap["body"] > 0)
+    wl = near & (snap["kind"] > 0) & (snap["body"] == 0)
+    ax.scatter(x[wl], z[wl], s=2, c="0.6")
+    ax.scatter(x[fl], z[fl], s=3, c="tab:blue")
+    ax.scatter(x[bd], z[bd], s=3, c="tab:red")
+    v = m.body.vertices_now()
+    ax.plot(*np.vstack([v, v[:1]]).T, "k-", lw=0.8)
+    ax.set_aspect("equal")
+    ax.set_title(f"t = {m.time:.2f} s, roll {math.degrees(m.body.theta):+.1f} deg "
+                 f"(freeboard {fb} m)")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("z (m)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":
