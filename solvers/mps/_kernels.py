@@ -298,6 +298,19 @@ def divergence(pos, vel, kind, indptr, indices, re, coef):
     return out
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _lap_pair(pos, j, xi, zi, re, re2, ktype):
+    """(in range, Laplacian weight) of the pair of the particle at (xi, zi) with j: the pair
+    counts when ``0 < r^2 < re^2``; weight ``re/r - 1`` (ktype 0) or ``3 re / r^3``."""
+    dx = pos[j, 0] - xi
+    dz = pos[j, 1] - zi
+    r2 = dx * dx + dz * dz
+    if not (0.0 < r2 < re2):
+        return False, 0.0
+    r = np.sqrt(r2)
+    return True, (re / r - 1.0 if ktype == 0 else 3.0 * re / (r * r2))
+
+
 @numba.njit(cache=True, error_model="numpy")
 def ppe_matrix(pos, kind, surface, m, indptr, indices, re, ktype, lap_coef, diag_shift,
                dirichlet_diag):
@@ -346,13 +359,9 @@ def ppe_matrix(pos, kind, surface, m, indptr, indices, re, ktype, lap_coef, diag
             j = indices[k]
             if kind[j] > WALL:
                 continue
-            dx = pos[j, 0] - pos[i, 0]
-            dz = pos[j, 1] - pos[i, 1]
-            r2 = dx * dx + dz * dz
-            if not (0.0 < r2 < re2):
+            ok, w = _lap_pair(pos, j, pos[i, 0], pos[i, 1], re, re2, ktype)
+            if not ok:
                 continue
-            r = np.sqrt(r2)
-            w = re / r - 1.0 if ktype == 0 else 3.0 * re / (r * r2)
             diag += lap_coef * w
             if j < m and not surface[j]:
                 a_indices[q] = j
@@ -411,13 +420,9 @@ def ppe_matrix_sorted(pos, kind, surface, m, indptr, indices, re, ktype, lap_coe
             j = indices[k]
             if kind[j] > WALL:
                 continue
-            dx = pos[j, 0] - xi
-            dz = pos[j, 1] - zi
-            r2 = dx * dx + dz * dz
-            if not (0.0 < r2 < re2):
+            ok, w = _lap_pair(pos, j, xi, zi, re, re2, ktype)
+            if not ok:
                 continue
-            r = np.sqrt(r2)
-            w = re / r - 1.0 if ktype == 0 else 3.0 * re / (r * r2)
             diag += lap_coef * w
             if j < m and not surface[j]:
                 if not placed and j > i:
@@ -604,6 +609,20 @@ def _gs(ip, ix, dat, invd, x, b, forward):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _spmv(ip, ix, dat, x, out, add=False):
+    """``out = A x`` (``out += A x`` with ``add``; the prolongation ``x += P x_c``) for CSR
+    arrays."""
+    for i in range(out.shape[0]):
+        s = 0.0
+        for q in range(ip[i], ip[i + 1]):
+            s += dat[q] * x[ix[q]]
+        if add:
+            out[i] += s
+        else:
+            out[i] = s
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _restrict(ip, ix, dat, x, b, p_ip, p_ix, p_dat, bc):
     """Coarse right-hand side ``b_c = P^T (b - A x)``, the residual scattered row by row."""
     bc[:] = 0.0
@@ -613,16 +632,6 @@ def _restrict(ip, ix, dat, x, b, p_ip, p_ix, p_dat, bc):
             t -= dat[u] * x[ix[u]]
         for q in range(p_ip[i], p_ip[i + 1]):
             bc[p_ix[q]] += p_dat[q] * t
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _prolong(p_ip, p_ix, p_dat, xc, x):
-    """``x += P x_c``."""
-    for i in range(x.shape[0]):
-        s = 0.0
-        for q in range(p_ip[i], p_ip[i + 1]):
-            s += p_dat[q] * xc[p_ix[q]]
-        x[i] += s
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -676,7 +685,7 @@ def amg_vcycle(f_ip, f_ix, f_dat, f_invd, hierarchy, rhs, out, xw, bw):
         po = lev[lv, 3]
         x = xw[vo:vo + n]
         b = bw[vo:vo + n]
-        _prolong(p_ip[po:po + n + 1], p_ix, p_dat, xw[vc:vc + nc], x)
+        _spmv(p_ip[po:po + n + 1], p_ix, p_dat, xw[vc:vc + nc], x, True)
         if lv == 0:
             _gs(f_ip, f_ix, f_dat, f_invd, x, b, True)
             _gs(f_ip, f_ix, f_dat, f_invd, x, b, False)
@@ -686,15 +695,6 @@ def amg_vcycle(f_ip, f_ix, f_dat, f_invd, hierarchy, rhs, out, xw, bw):
             _gs(ip, a_ix, a_dat, dv, x, b, True)
             _gs(ip, a_ix, a_dat, dv, x, b, False)
     out[:] = xw[:n0]
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _spmv(ip, ix, dat, x, out):
-    for i in range(out.shape[0]):
-        s = 0.0
-        for q in range(ip[i], ip[i + 1]):
-            s += dat[q] * x[ix[q]]
-        out[i] = s
 
 
 @numba.njit(cache=True, error_model="numpy")
