@@ -598,7 +598,8 @@ def max_displacement2(pos, ref):
 @numba.njit(cache=True, error_model="numpy")
 def _gs(ip, ix, dat, invd, x, b, forward):
     """One Gauss-Seidel sweep ``x_i += (b_i - sum_j a_ij x_j) / a_ii`` over the rows of a
-    CSR operator (forward or backward)."""
+    CSR operator (forward or backward); ``invd`` = 1/a_ii, 0 for a zero diagonal (the row is
+    left alone, as in pyamg)."""
     n = x.shape[0]
     for k in range(n):
         i = k if forward else n - 1 - k
@@ -723,7 +724,7 @@ def amg_pcg(a_ip, a_ix, a_dat, b, x0, rtol, maxiter, hierarchy):
         for q in range(a_ip[i], a_ip[i + 1]):
             if a_ix[q] == i:
                 d += a_dat[q]
-        invd[i] = 1.0 / d
+        invd[i] = 1.0 / d if d != 0.0 else 0.0    # a zero diagonal: the sweep skips the row
     bnorm = 0.0
     for i in range(n):
         bnorm += b[i] * b[i]

@@ -45,7 +45,10 @@ def pack_hierarchy(ml) -> tuple:
             a_ip.append(a.indptr.astype(np.int64) + anz)
             a_ix.append(a.indices)
             a_dat.append(a.data.astype(float))
-            invd.append(1.0 / a.diagonal())
+            d = a.diagonal()
+            # a zero diagonal (an aggregate that sees no coupling) leaves its row alone in the
+            # Gauss-Seidel sweep, as pyamg's smoother does
+            invd.append(np.divide(1.0, d, out=np.zeros_like(d), where=d != 0))
             anz += a.nnz
             ao += n + 1
         else:
