@@ -5,7 +5,7 @@ particle. Target on the 2-core development machine: >= 500,000 particle-steps/s.
 Set-up: the shared wave channel's still water, 5.0 m long, 0.155 m deep, dp = 5 mm
 (1000 x 31 = 31,000 fluid particles), sub-step 5e-4 s.
 
-    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 python benchmarks/mps_step.py
+    python benchmarks/mps_step.py      (sets OMP/OPENBLAS/MKL_NUM_THREADS=1 unless given)
 
 Prints the best of ``--repeat`` runs of ``--steps`` steps by wall time, and the CPU time of
 the same steps (on a machine shared with other jobs the CPU time is the steadier figure; on a
@@ -19,13 +19,21 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
+from pathlib import Path
 
-import numba
-import numpy as np
+# one BLAS thread unless told otherwise (oversubscribed BLAS made CG 15x slower here), and
+# this checkout's solvers/ whichever copy is installed
+for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_k, "1")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from cosim.config import build_settings
-from solvers.mps import MPSSolver, Settings
+import numba  # noqa: E402
+import numpy as np  # noqa: E402
+
+from cosim.config import build_settings  # noqa: E402
+from solvers.mps import MPSSolver, Settings  # noqa: E402
 
 
 def state_bytes(m: MPSSolver) -> int:
