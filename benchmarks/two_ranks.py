@@ -4,10 +4,10 @@ two ranks with the parallel scheme (issue: two-rank hybrid).
     python benchmarks/two_ranks.py [CASE.toml] [--repeat 2]
 
 Prints the wall time of each (best and median of ``--repeat`` interleaved rounds), the
-ratio to the single process, and whether the two-rank serial run wrote the same numbers as the single process. Every run uses
-one numba/BLAS thread per rank (``--threads 1``): bit-for-bit equality needs equal thread counts
-(threaded BLAS reductions may add in another order), and two ranks on 2 cores then do not
-oversubscribe.
+ratio to the single process, and whether the two-rank serial run wrote the same numbers as
+the single process. Every run uses one numba/BLAS thread per rank (``--threads 1``):
+bit-for-bit equality needs equal thread counts (threaded BLAS reductions may add in another
+order), and two ranks on 2 cores then do not oversubscribe.
 """
 
 from __future__ import annotations
