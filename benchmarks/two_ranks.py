@@ -3,11 +3,11 @@ two ranks with the parallel scheme (issue: two-rank hybrid).
 
     python benchmarks/two_ranks.py [CASE.toml] [--repeat 2]
 
-Prints the wall time of each (best and median of ``--repeat`` interleaved rounds), the ratio to the single process, and
-whether the two-rank serial run wrote the same numbers as the single process. Every run uses
-one numba/BLAS thread per rank (``--threads 1``): bit-for-bit equality needs equal thread counts
-(threaded BLAS reductions may add in another order), and two ranks on 2 cores then do not
-oversubscribe.
+Prints the wall time of each (best and median of ``--repeat`` interleaved rounds), the
+ratio to the single process, and whether the two-rank serial run wrote the same numbers as
+the single process. Every run uses one numba/BLAS thread per rank (``--threads 1``):
+bit-for-bit equality needs equal thread counts (threaded BLAS reductions may add in another
+order), and two ranks on 2 cores then do not oversubscribe.
 """
 
 from __future__ import annotations
@@ -99,7 +99,7 @@ def main() -> None:
         for k in runs:
             print(f"  {k:26s} best {best[k]:8.2f} s  ratio {best[k] / best[key]:5.3f}   "
                   f"median {median[k]:8.2f} s  ratio {median[k] / median[key]:5.3f}")
-        ratios = [w / o for w, o in zip(walls["2 ranks, serial scheme"], walls[key])]
+        ratios = [w / o for w, o in zip(walls["2 ranks, serial scheme"], walls[key], strict=True)]
         print("  per-round ratio, 2 ranks serial / 1 process: "
               + " ".join(f"{r:.3f}" for r in ratios))
         print(f"  two-rank serial output identical to one process: "
