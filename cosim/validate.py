@@ -44,6 +44,16 @@ VALIDATIONS: dict[str, tuple[str, list[str]]] = {
         "MPS dam break wall pressure vs Buchner (2002) P1",
         [str(ROOT / "cases/dam_break/buchner.py")],
     ),
+    "floating-box-still": (
+        "floating box in still water (MPS): released at its Archimedes draft and 20 % deeper; "
+        "draft and roll over 5 s",
+        [str(ROOT / "cases/floating_box/still_water.py")],
+    ),
+    "floating-box-decay": (
+        "floating box heave and roll free decay (MPS): natural periods and damping ratios "
+        "at two resolutions: ARGS = --dp 0.02 0.01 ...",
+        [str(ROOT / "cases/floating_box/free_decay.py")],
+    ),
     "wave-channel": (
         "hybrid wave channel figures from run files (wavelength by zero crossings; "
         "with --reference FNBEM.h5 the free-surface RMS difference and crest "
@@ -67,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args or args[0] in ("-h", "--help", "list"):
         print("python -m cosim.validate NAME [ARGS...]; validations:")
         for name, (what, _) in VALIDATIONS.items():
-            print(f"  {name:16s} {what}")
+            print(f"  {name:20s} {what}")
         return 0
     name, rest = args[0], args[1:]
     if name not in VALIDATIONS:
