@@ -202,6 +202,24 @@ class Settings:
         if t.water_level <= -t.depth + 2 * self.dp:
             raise SettingsError(f"water level {t.water_level} m leaves less than two particle "
                                 f"layers above the bottom z = {-t.depth} m", key="tank.water_level")
+        def spacings(value: float, key: str, what: str, half: bool = False) -> None:
+            # The lattice fills whole cells of side dp: a size that is not a whole number of
+            # spacings (half-integer for the fluid above a matching row) would be rounded
+            # silently, e.g. the free surface put up to one spacing low.
+            n = value / self.dp - (0.5 if half else 0.0)
+            if abs(n - round(n)) > 1e-6:
+                lo, hi = (np.floor(n) + (0.5 if half else 0.0)) * self.dp, \
+                    (np.ceil(n) + (0.5 if half else 0.0)) * self.dp
+                raise SettingsError(
+                    f"{what} = {value:g} m is {value / self.dp:g} particle spacings of dp = "
+                    f"{self.dp:g} m; it must be a whole number{' plus a half' if half else ''} "
+                    f"(e.g. {lo:.6g} or {hi:.6g} m), or the lattice would round it", key=key)
+
+        spacings(t.length, "tank.length", "tank length")
+        # fluid cells stand on the bottom wall's face (whole spacings), or start one spacing
+        # above the matching row's centre on z = -depth (a whole number plus a half)
+        spacings(t.depth + t.water_level, "tank.water_level",
+                 "the water depth (depth + water_level)", half=t.bottom == "matching")
         if t.length < 4 * self.dp:
             raise SettingsError("tank shorter than 4 particle spacings", key="tank.length")
         if self.re_lap < self.re_n:

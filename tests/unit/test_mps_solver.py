@@ -92,23 +92,23 @@ def test_restart_in_a_new_solver_is_bit_for_bit(formulation):
 
 
 def test_matching_boundary_moves_row_and_reports_pressure():
-    m = make({"tank": {"length": 0.25, "depth": 0.2, "wall_height": 0.05, "bottom": "matching"}})
+    m = make({"tank": {"length": 0.25, "depth": 0.2125, "wall_height": 0.05, "bottom": "matching"}})
     assert set(m.boundaries()) == {"matching"}
     itf = m.get_interface("matching")
     n = itf.size
     x = itf["x"]
     assert np.all(np.diff(x) > 0) and n == 10
-    np.testing.assert_allclose(itf["z"], -0.2)
+    np.testing.assert_allclose(itf["z"], -0.2125)
     np.testing.assert_allclose(itf.normals, np.tile([0.0, -1.0], (n, 1)))
     uz = 0.01 * np.ones(n)
     m.set_interface("matching", cosim.Interface(itf.points, itf.normals,
                                                 {"u_x": np.zeros(n), "u_z": uz}))
     m.advance(0.02)
     out = m.get_interface("matching")
-    np.testing.assert_allclose(out["z"], -0.2 + 0.02 * 0.01, atol=1e-12)
+    np.testing.assert_allclose(out["z"], -0.2125 + 0.02 * 0.01, atol=1e-12)
     np.testing.assert_allclose(out["x"], x)
-    # the pressure at the row is close to hydrostatic rho g d (d = 0.2 m, still water)
-    assert np.median(out["p"]) == pytest.approx(1000 * 9.81 * 0.2, rel=0.15)
+    # the pressure at the row is close to hydrostatic rho g d (d = 0.2125 m, still water)
+    assert np.median(out["p"]) == pytest.approx(1000 * 9.81 * 0.2125, rel=0.15)
     with pytest.raises(ValueError, match="needs 10 values"):
         m.set_interface("matching", cosim.Interface(np.zeros((3, 2)), np.zeros((3, 2)),
                                                     {"u_z": np.zeros(3)}))
@@ -159,3 +159,36 @@ def test_fast_path_matches_reference_path(formulation):
     assert 0 < dx_tol < 1e-6 and 0 < dp_tol < 5e-6
     assert dx <= min(20 * dx_tol, 1e-5), (dx, dx_tol)
     assert dp <= min(20 * dp_tol, 1e-4), (dp, dp_tol)
+
+
+def test_sizes_the_lattice_would_round_are_refused():
+    # the lattice fills whole cells of side dp; 0.15 m of water at dp = 20 mm would silently
+    # become 0.14 m (the surface 10 mm low)
+    with pytest.raises(cosim.SettingsError, match="7.5 particle spacings") as e:
+        build_settings(Settings, {"dp": 0.02, "tank": {"length": 1.0, "depth": 0.15}})
+    assert e.value.key == "tank.water_level"
+    # above a matching row on z = -depth the fluid starts one spacing up: 30 spacings of
+    # 5 mm leave the surface 2.5 mm low, 30.5 fill up to z = 0
+    with pytest.raises(cosim.SettingsError, match="whole number plus a half"):
+        build_settings(Settings, {"dp": 0.005, "tank": {"length": 1.0, "depth": 0.15,
+                                                         "bottom": "matching"}})
+    build_settings(Settings, {"dp": 0.005, "tank": {"length": 1.0, "depth": 0.1525,
+                                                     "bottom": "matching"}})
+    with pytest.raises(cosim.SettingsError, match="tank length") as e:
+        build_settings(Settings, {"dp": 0.02, "tank": {"length": 1.01, "depth": 0.2}})
+    assert e.value.key == "tank.length"
+
+
+def test_every_mps_case_file_holds_valid_settings():
+    from pathlib import Path
+
+    from cosim.config import read_toml
+    root = Path(__file__).resolve().parents[2] / "cases"
+    n = 0
+    for path in sorted(root.rglob("*.toml")):
+        for table in read_toml(path).get("solvers", {}).values():
+            if table.get("type") == "mps":
+                table = {k: v for k, v in table.items() if k not in ("type", "rank")}
+                build_settings(Settings, table)
+                n += 1
+    assert n >= 10
