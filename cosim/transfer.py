@@ -186,16 +186,32 @@ class RunningAverage(Transfer):
 # ---------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class LowpassSettings:
-    cutoff: float = param(doc="shortest wavelength kept", unit="m", gt=0)
+    cutoff: float = param(doc="shortest wavelength kept whole", unit="m", gt=0)
     fields: tuple[str, ...] = param((), doc="fields to filter (default: all); others pass")
     along: Literal["x", "z", "arclength"] = param("x", doc="coordinate of the points")
+    stop: float = param(0.0, doc="0: sharp truncation at cutoff; 0 < stop < cutoff: weights "
+                        "fall as cos^2 in wavenumber from 1 at cutoff to 0 at this wavelength "
+                        "(a smooth taper: the filter's kernel is then local instead of ringing "
+                        "at the cutoff over the whole line)", unit="m", ge=0)
+
+    def check(self) -> None:
+        if self.stop >= self.cutoff:
+            raise SettingsError(f"stop {self.stop} m must be below cutoff {self.cutoff} m "
+                                "(or 0 for a sharp cutoff)", key="stop")
 
 
-def cosine_lowpass(s: np.ndarray, values: np.ndarray, cutoff: float) -> np.ndarray:
+def cosine_lowpass(s: np.ndarray, values: np.ndarray, cutoff: float,
+                   stop: float = 0.0) -> np.ndarray:
     """Least-squares projection of ``values(s)`` onto ``cos(n pi (s - a)/(b - a))`` for every n
     whose wavelength ``2 (b - a)/n`` is >= ``cutoff``; [a, b] is the range of s widened by half
     the mean spacing at each end (for cell-centred samples on a uniform grid the basis is then
     the orthogonal DCT-II one and the projection is exact truncation of the cosine series).
+
+    With ``0 < stop < cutoff`` the projection extends to wavelength ``stop`` and the
+    coefficient of wavenumber k is weighted by ``cos^2(pi/2 (k - k_c)/(k_s - k_c))`` between
+    ``k_c = 2 pi/cutoff`` and ``k_s = 2 pi/stop`` (1 above cutoff, 0 below stop). A sharp
+    truncation of a localised bump rings at the cutoff wavelength with a 1/distance decay over
+    the whole line; the taper's kernel decays within a few ``1/(k_s - k_c)``.
 
     Cosines have zero slope at both ends, the natural basis on a line between two walls; the
     mean (n = 0) always passes, so a spatially uniform drift is not touched.
@@ -207,9 +223,16 @@ def cosine_lowpass(s: np.ndarray, values: np.ndarray, cutoff: float) -> np.ndarr
     s = np.asarray(s, dtype=float)
     h = (s.max() - s.min()) / (n - 1)
     a, b = s.min() - 0.5 * h, s.max() + 0.5 * h
-    nmax = min(int(np.floor(2.0 * (b - a) / cutoff + 1e-9)), n - 1)
-    basis = np.cos(np.pi * np.outer(s - a, np.arange(nmax + 1)) / (b - a))
+    shortest = stop if 0.0 < stop < cutoff else cutoff
+    nmax = min(int(np.floor(2.0 * (b - a) / shortest + 1e-9)), n - 1)
+    modes = np.arange(nmax + 1)
+    basis = np.cos(np.pi * np.outer(s - a, modes) / (b - a))
     coef, *_ = np.linalg.lstsq(basis, v, rcond=None)
+    if shortest < cutoff:
+        k = np.pi * modes / (b - a)
+        kc, ks = 2.0 * np.pi / cutoff, 2.0 * np.pi / stop
+        frac = np.clip((k - kc) / (ks - kc), 0.0, 1.0)
+        coef = coef * np.cos(0.5 * np.pi * frac) ** 2
     return basis @ coef
 
 
@@ -228,7 +251,7 @@ class Lowpass(Transfer):
         coord = _coordinate(data.points, st.along)
         out = dict(data.fields)
         for name in _pick(data.fields, st.fields, "lowpass"):
-            out[name] = cosine_lowpass(coord, data.fields[name], st.cutoff)
+            out[name] = cosine_lowpass(coord, data.fields[name], st.cutoff, st.stop)
         return data.replace(fields=out, time=t)
 
 
