@@ -20,6 +20,14 @@ i.e. the fluid pressure extrapolated hydrostatically down to the particle, and r
 ``P_i = rho (q_i - g z_i)`` so that the coupling's ``P/rho + g z`` gives back ``q_i``. The
 dynamic part of the vertical pressure gradient over the ~1.5 dp between the fluid and the row
 is neglected (relative error ~ k dp for a wave of wavenumber k).
+
+``pressure = "fit"`` fits, per matching particle, the plane ``q = a + b (x_j - x_i) + c (z_j -
+z_i)`` to the same neighbours by weighted least squares and reports ``a``, the dynamic head
+extrapolated linearly to the particle's own height: exact for any field linear in x and z, so
+the vertical decay of the wave's dynamic pressure over the ~1.5-2.5 dp between the row and its
+fluid neighbours (cosh k (z + h): +10 % at 2.5 dp above the row for the 1.51 m wave of case
+(b) at dp = 20 mm) does not bias q; falls back to the weighted mean where the fit is
+ill-conditioned (fewer than three neighbours or all at one height).
 """
 
 from __future__ import annotations
@@ -37,15 +45,17 @@ from cosim.config import param
 class MatchingSettings:
     """What the matching row reports as its pressure ``p`` (only with tank.bottom = 'matching')."""
 
-    pressure: Literal["fluid", "wall"] = param(
+    pressure: Literal["fluid", "fit", "wall"] = param(
         "fluid", doc="'fluid': kernel-weighted mean of P/rho + g z of the fluid particles near "
-        "each matching particle (hydrostatic extrapolation to it); 'wall': the matching "
-        "particles' own PPE pressure")
+        "each matching particle (hydrostatic extrapolation to it); 'fit': weighted "
+        "least-squares plane of P/rho + g z over the same particles, evaluated at the "
+        "matching particle (linear extrapolation); 'wall': the matching particles' own PPE "
+        "pressure")
     radius: float = param(3.1, doc="radius of the fluid average, in dp", gt=1, le=6)
 
 
 def fluid_head(points: np.ndarray, fluid_pos: np.ndarray, fluid_p: np.ndarray, rho: float,
-               g: float, radius: float, fallback: np.ndarray) -> np.ndarray:
+               g: float, radius: float, fallback: np.ndarray, fit: bool = False) -> np.ndarray:
     """Kernel-weighted mean ``q_i`` of ``p_j/rho + g z_j`` over the fluid particles j within
     ``radius`` of each point i (weight ``radius/r - 1``); ``fallback[i]`` where none is near.
 
@@ -54,6 +64,8 @@ def fluid_head(points: np.ndarray, fluid_pos: np.ndarray, fluid_p: np.ndarray, r
     points : (n, 2) matching particle positions, m.
     fluid_pos : (m, 2), fluid_p : (m,) fluid positions (m) and pressures (Pa).
     fallback : (n,) value of q where no fluid particle lies within the radius.
+    fit : evaluate the weighted least-squares plane q = a + b dx + c dz at the point (``a``)
+        instead of the weighted mean (where the 3x3 normal equations are well conditioned).
     """
     n = points.shape[0]
     if fluid_pos.shape[0] == 0 or n == 0:
@@ -68,4 +80,20 @@ def fluid_head(points: np.ndarray, fluid_pos: np.ndarray, fluid_p: np.ndarray, r
     out = np.array(fallback, dtype=float)
     ok = den > 0
     out[ok] = num[ok] / den[ok]
+    if not fit:
+        return out
+    # weighted normal equations of the plane, per point: M (a, b, c) = r
+    dx = fluid_pos[dist.col, 0] - points[dist.row, 0]
+    dz = fluid_pos[dist.col, 1] - points[dist.row, 1]
+    basis = (np.ones_like(dx), dx, dz)
+    M = np.zeros((n, 3, 3))
+    r = np.zeros((n, 3))
+    for a in range(3):
+        r[:, a] = np.bincount(dist.row, weights=w * basis[a] * q[dist.col], minlength=n)
+        for b in range(a, 3):
+            M[:, a, b] = M[:, b, a] = np.bincount(dist.row, weights=w * basis[a] * basis[b],
+                                                  minlength=n)
+    good = ok & (np.linalg.cond(np.where(ok[:, None, None], M, np.eye(3))) < 1e8)
+    if np.any(good):
+        out[good] = np.linalg.solve(M[good], r[good][..., None])[:, 0, 0]
     return out

@@ -203,7 +203,8 @@ class MPSSolver(Solver):
     """2D Moving Particle Semi-implicit solver (Koshizuka & Oka 1996) with a low-noise option.
 
     Boundaries: ``"matching"`` (only when ``tank.bottom = "matching"``) provides ``p``, ``z``,
-    ``x`` at the matching row's particles in order of x and accepts ``u_x``, ``u_z`` there
+    ``x`` and ``ke`` (the kinetic head |u|^2/2 of the fluid near each, m^2/s^2) at the matching
+    row's particles in order of x and accepts ``u_x``, ``u_z`` there
     (only u_z moves the row: it moves vertically).
     """
 
@@ -602,7 +603,7 @@ class MPSSolver(Solver):
     # ------------------------------------------------------------------ interfaces
     def boundaries(self):
         if self.settings.tank.bottom == "matching":
-            return {"matching": Boundary("matching", provides=("p", "z", "x"),
+            return {"matching": Boundary("matching", provides=("p", "z", "x", "ke"),
                                          accepts=("u_x", "u_z"))}
         return {}
 
@@ -613,15 +614,21 @@ class MPSSolver(Solver):
         nrm = np.tile([0.0, -1.0], (idx.size, 1))
         p = self.p[idx].copy()
         ms = self.settings.matching
-        if ms.pressure == "fluid":
+        if ms.pressure in ("fluid", "fit"):
             s = self.settings
             fl = self.kind == K.FLUID
             q = fluid_head(pts, self.pos[fl], self.p[fl], s.rho, s.g, ms.radius * s.dp,
-                           p / s.rho + s.g * pts[:, 1])
+                           p / s.rho + s.g * pts[:, 1], fit=ms.pressure == "fit")
             p = s.rho * (q - s.g * pts[:, 1])
+        # kinetic head |u|^2/2 of the fluid near each matching particle (the Bernoulli term
+        # the seed paper drops; a case adds it with combine ... ke = 1.0)
+        s = self.settings
+        fl = self.kind == K.FLUID
+        ke = fluid_head(pts, self.pos[fl], 0.5 * np.sum(self.vel[fl] ** 2, axis=1), 1.0, 0.0,
+                        ms.radius * s.dp, np.zeros(idx.size))
         return Interface(points=pts, normals=nrm,
-                         fields={"p": p, "z": pts[:, 1].copy(),
-                                 "x": pts[:, 0].copy()}, time=self.time)
+                         fields={"p": p, "z": pts[:, 1].copy(), "x": pts[:, 0].copy(),
+                                 "ke": ke}, time=self.time)
 
     def set_interface(self, name: str, interface: Interface) -> None:
         self._boundary(name)

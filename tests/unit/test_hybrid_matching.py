@@ -41,3 +41,34 @@ def test_matching_interface_of_still_water_has_zero_dynamic_head():
         q = itf["p"] / RHO + G * itf["z"]
         assert itf.size == 30
         np.testing.assert_allclose(q, 0.0, atol=1e-12)
+
+
+def test_fitted_head_is_exact_for_a_linear_dynamic_head_where_the_mean_is_biased():
+    """'fit' extrapolates a dynamic head linear in x and z to the row; the mean does not."""
+    rng = np.random.default_rng(5)
+    dp = 0.02
+    fluid = np.column_stack([rng.uniform(0, 1, 600), rng.uniform(-0.14, 0.0, 600)])
+    c0, cx, cz = 0.2, 0.05, 1.5                        # q = c0 + cx x + cz (z + 0.15)
+    qf = c0 + cx * fluid[:, 0] + cz * (fluid[:, 1] + 0.15)
+    p = RHO * (qf - G * fluid[:, 1])
+    row = np.column_stack([np.linspace(0.1, 0.9, 9), np.full(9, -0.15)])
+    exact = c0 + cx * row[:, 0]
+    nan = np.full(9, np.nan)
+    fitted = fluid_head(row, fluid, p, RHO, G, 3.1 * dp, nan, fit=True)
+    mean = fluid_head(row, fluid, p, RHO, G, 3.1 * dp, nan)
+    np.testing.assert_allclose(fitted, exact, rtol=0, atol=1e-10)
+    assert np.all(mean - exact > 0.5 * cz * dp)        # the mean sits ~1.5 dp up the gradient
+
+
+def test_matching_interface_kinetic_head_of_a_uniform_stream():
+    """``ke`` is |u|^2/2 of the fluid near each matching particle: zero at rest, exact for a
+    uniform velocity (the weighted mean of a constant)."""
+    from solvers.mps import _kernels as K
+
+    s = build_settings(MPSSolver.Settings, {
+        "dp": 0.02, "tank": {"length": 0.6, "depth": 0.15, "bottom": "matching"}})
+    m = MPSSolver(s)
+    m.initialize(0.0)
+    np.testing.assert_array_equal(m.get_interface("matching")["ke"], 0.0)
+    m.vel[m.kind == K.FLUID] = (0.3, -0.1)
+    np.testing.assert_allclose(m.get_interface("matching")["ke"], 0.05, rtol=1e-12)
