@@ -5,11 +5,14 @@ damping off), 2 s coupled. The explicit phi -> u_z exchange of the seed paper ha
 wavelength lambda, the loop gain G = tanh(k d) tanh(k (h - d)) (k = 2 pi / lambda) for an ideal
 upper region; G -> 1 for short waves, and the MPS region's response exceeds the ideal one by
 2.5-5.6x at 4-8 dp, so components shorter than about 1 m at this dp are filtered out of the
-exchange (the ``lowpass`` transfer). Measured (two MPS versions of the mps branch): with the
-demo's 1 m cutoff max |u_z| = 0.055-0.064 m/s, row displacement 1.95-3.2 dp, surface at
+exchange (the ``lowpass`` transfer). Measured with the session-1 demo (sharp 1 m cutoff, no
+restoring term): max |u_z| = 0.055-0.064 m/s, row displacement 1.95-3.2 dp, surface at
 mid-tank within 13 mm, i.e. the level of the MPS region's own still-water noise (fluid rms
 velocity 0.03-0.09 m/s with the row held, solvers/mps/README.md "Known problems"); with a
-10 dp cutoff max |u_z| = 0.25 m/s or the run stops (a particle pushed through the row).
+10 dp cutoff max |u_z| = 0.25 m/s or the run stops (a particle pushed through the row). With
+the session-2 demo (restoring term c = 1 m/s^2 and the kinetic head in q, tapered filter
+0.8 m / 0.4 m): max |u_z| 0.048 m/s, row 0.95 dp, surface 0.66 dp; the 10 dp sharp cutoff
+0.150 m/s.
 
 The figures are noise-driven and shift with any change of the MPS numerics, so the bounds
 are: u_z below 0.12 m/s and less than half the 10 dp-cutoff run's (or that run stops); the
@@ -28,7 +31,9 @@ from cosim.errors import SolverDiverged
 DEMO = Path(__file__).resolve().parents[2] / "cases" / "wave_channel" / "demo_mps.toml"
 
 
-def run_still(cutoff: float, t_end: float = 2.0):
+def run_still(cutoff: float | None, t_end: float = 2.0):
+    """Still water in the 1 m channel; ``cutoff`` None: the demo's filters as they are, else
+    a sharp cutoff of that wavelength."""
     data = tomllib.loads(DEMO.read_text())
     up, lo = data["solvers"]["upper"], data["solvers"]["lower"]
     up["tank"]["length"] = lo["length"] = 1.0
@@ -37,8 +42,9 @@ def run_still(cutoff: float, t_end: float = 2.0):
     up["gauges"] = [0.5]
     for ex in data["exchange"]:
         for t in ex["transfers"]:
-            if t["type"] == "lowpass":
+            if t["type"] == "lowpass" and cutoff is not None:
                 t["cutoff"] = cutoff
+                t.pop("stop", None)
     case = case_from_dict(data, "still water")
     cpl = case.build()
     cpl.initialize(0.0)
@@ -55,7 +61,7 @@ def run_still(cutoff: float, t_end: float = 2.0):
 
 
 def test_still_water_stays_at_the_mps_noise_level_with_the_demo_filter():
-    uz, dz, eta, dp = run_still(cutoff=1.0)
+    uz, dz, eta, dp = run_still(cutoff=None)
     assert uz < 0.12, f"matching row velocity {uz:.3f} m/s"
     assert dz < 5.0 * dp, f"matching row moved {dz / dp:.2f} dp"
     assert eta < 2.0 * dp, f"surface at x = 0.5 m moved {eta / dp:.2f} dp"

@@ -1,0 +1,73 @@
+"""The MPS hybrid of case (b), coarse, against the fully nonlinear BEM (issue 6, acceptance 2,
+coarse in time: t = 3 s, the first two wavelengths next to the plunger).
+
+``cases/wave_channel/demo_mps.toml`` (dp = 20 mm, MPS above z = -0.15 m, linear BEM below) and
+``cases/fnbem_channel/case.toml`` cut at t = 3 s, when the waves of the reference cover
+x < ~2 m with a height of ~42 mm over x in [0.5, 1.5] m. The issue's figure is an RMS
+difference of the free surface <= 10 % of the reference wave height; it is not reached: the
+MPS region itself, run over the full depth at the same dp (cases/wave_channel/benchmark.py),
+differs from the reference by 22 % there at t = 3 s (17-23 % over [0.5, 3.4] m at t = 4-6 s,
+the wave decaying to ~30 % of the reference height at x = 3 m), i.e. 7.5 particle layers over
+d damp the wave; the hybrid adds the filter's error near the plunger (the particle-free hybrid
+with a sharp 1 m low-pass: 10 %). Measured with this demo: 30.5 % of 42.3 mm, highest crest at
+x = 1.16 m against 0.91 m. Measured values are in the xfail reasons; the test then
+turns into a pass the day it is reached (strict).
+"""
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.case import case_from_dict
+
+ROOT = Path(__file__).resolve().parents[2]
+T_END = 3.0
+XS = np.arange(0.5, 1.5, 0.01)
+
+
+def _run(path: Path):
+    data = tomllib.loads(path.read_text())
+    data["case"]["t_end"] = T_END
+    case = case_from_dict(data, str(path))
+    cpl = case.build()
+    cpl.initialize(0.0)
+    for _ in range(case.case.n_steps):
+        cpl.advance(case.case.dt)
+    return cpl
+
+
+@pytest.fixture(scope="module")
+def profiles():
+    ref = _run(ROOT / "cases" / "fnbem_channel" / "case.toml").solvers["reference"].snapshot()
+    fs = ref["free_surface"] > 0.5
+    x, z = ref["points"][fs, 0], ref["points"][fs, 1]
+    o = np.argsort(x)
+    eta_ref = np.interp(XS, x[o], z[o])
+    mps = _run(ROOT / "cases" / "wave_channel" / "demo_mps.toml").solvers["upper"]
+    eta = np.array([mps.surface_elevation(x) for x in XS])
+    return eta, eta_ref
+
+
+def test_reference_has_its_waves(profiles):
+    _, ref = profiles
+    assert 0.035 < ref.max() - ref.min() < 0.05      # measured 42 mm
+
+
+@pytest.mark.xfail(strict=True, reason="measured 30.5 % (42.5 % with the session-1 exchange); "
+                   "the MPS over the full depth at this dp: 22 %")
+def test_surface_rms_difference_within_10_percent_of_the_wave_height(profiles):
+    eta, ref = profiles
+    height = ref.max() - ref.min()
+    ok = np.isfinite(eta)
+    rms = float(np.sqrt(np.mean((eta[ok] - ref[ok]) ** 2)))
+    assert rms <= 0.10 * height, f"RMS difference {100 * rms / height:.1f} % of {height:.4f} m"
+
+
+@pytest.mark.xfail(strict=True, reason="measured: highest crest 0.25 m (17 % of a wavelength) "
+                   "ahead of the reference's (session 1: 0.36 m; MPS over the full depth 0.17 m)")
+def test_highest_crest_within_5_percent_of_a_wavelength(profiles):
+    eta, ref = profiles
+    shift = abs(XS[np.nanargmax(eta)] - XS[np.nanargmax(ref)])
+    assert shift <= 0.05 * 1.513, f"crest {shift:.3f} m off"
