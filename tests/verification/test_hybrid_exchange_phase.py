@@ -7,12 +7,13 @@ wave in the 5 m channel of depth h = 0.5 m,
     phi = (g a / omega) cosh(k (z + h)) / cosh(k h) cos(k x) sin(omega t),
     omega^2 = g k tanh(k h),  k = 7 pi / L  (wavelength 1.43 m, near case (b)'s 1.51 m),
 
-i.e. the pressure p = -rho g z - rho phi_t on z = -d, every coupling step dt of the case over
-one period. Checked against the exact values: the potential handed to the BEM
-(phi = -int (P/rho + g z) dt) and the velocity handed back to the matching particles
-(u_z = phi_z on z = -d). A wrong sign of the time integral, of the static correction, of the
-BEM's normal or a lag of the exchange fails it (a sign error is a 200 % error, a lag of one
-step ~ omega dt = 2.5 %).
+i.e. the pressure p = -rho g z - rho phi_t on z = -d (the kinetic head ke is second order:
+zero here; the row held on z = -d, where the case's restoring term only adds the uniform drift
+c d t to phi), every coupling step dt of the case over one period. Checked against the exact
+values: the potential handed to the BEM (phi = -int (P/rho + g z) dt) and the velocity handed
+back to the matching particles (u_z = phi_z on z = -d). A wrong sign of the time integral, of
+the static correction, of the BEM's normal or a lag of the exchange fails it (a sign error is
+a 200 % error, a lag of one step ~ omega dt = 2.5 %).
 
 Tolerance: the trapezoid integral of a cosine has relative error (omega dt)^2 / 12 = 5e-5; the
 BEM's linear elements ~ (k dx)^2 / 10 = 4e-5 relative at dx = 20 mm (test_bem_lower_region);
@@ -56,6 +57,10 @@ def test_standing_wave_through_the_demo_exchange():
     dp = case["solvers"]["upper"]["dp"]
     L, h, d = bem.settings.length, bem.settings.depth, bem.settings.matching_depth
     dt = case["case"]["dt"]
+    # the case's restoring term c (z + d) enters as (g + c) z: on the line z = -d a uniform
+    # drift c d t of phi, which the BEM ignores (a constant phi has no flux)
+    combine = next(t for t in case["exchange"][0]["transfers"] if t["type"] == "combine")
+    c = combine["terms"]["z"] - G
     bem.initialize(0.0)
     k = 7 * np.pi / L
     om = np.sqrt(G * k * np.tanh(k * h))
@@ -74,12 +79,14 @@ def test_standing_wave_through_the_demo_exchange():
         t = n * dt
         p = 1000.0 * (G * d + G * A * depth_fac * np.cos(k * xp) * (-np.cos(om * t)))
         # p = -rho g z - rho phi_t on z = -d (phi_t = g a depth_fac cos kx cos wt)
-        data = Interface(pts, nrm, {"p": p, "z": pts[:, 1].copy(), "x": xp.copy()}, time=t)
+        # ke = |u|^2/2 is second order in a: zero for the linear wave
+        data = Interface(pts, nrm, {"p": p, "z": pts[:, 1].copy(), "x": xp.copy(),
+                                    "ke": np.zeros(xp.size)}, time=t)
         target = bem.get_interface("matching")
         for op in ops_up:
             data = op.apply(data, target, t)
         xb = target.points[:, 0]
-        phi_ex = phi_amp * np.cos(k * xb) * np.sin(om * t)
+        phi_ex = phi_amp * np.cos(k * xb) * np.sin(om * t) + c * d * t
         err_phi = max(err_phi, float(np.abs(data["phi"] - phi_ex).max()) / phi_amp)
         bem.set_interface("matching", data)
         bem.advance(dt)

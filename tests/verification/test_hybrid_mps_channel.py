@@ -9,8 +9,9 @@ MPS region itself, run over the full depth at the same dp (cases/wave_channel/be
 differs from the reference by 22 % there at t = 3 s (17-23 % over [0.5, 3.4] m at t = 4-6 s,
 the wave decaying to ~30 % of the reference height at x = 3 m), i.e. 7.5 particle layers over
 d damp the wave; the hybrid adds the filter's error near the plunger (the particle-free hybrid
-with a sharp 1 m low-pass: 10 %). Measured with this demo: 30.5 % of 42.3 mm, highest crest at
-x = 1.16 m against 0.91 m. Measured values are in the xfail reasons; the test then
+with a sharp 1 m low-pass: 10 %). Measured with this demo and the 'corrected' MPS gradient:
+33.7 % of 42.3 mm, highest crest at x = 1.28 m against 0.91 m (with the former 'stabilised'
+gradient 30.5 %, 1.16 m). Measured values are in the xfail reasons; the test then
 turns into a pass the day it is reached (strict).
 """
 
@@ -55,8 +56,9 @@ def test_reference_has_its_waves(profiles):
     assert 0.035 < ref.max() - ref.min() < 0.05      # measured 42 mm
 
 
-@pytest.mark.xfail(strict=True, reason="measured 30.5 % (42.5 % with the session-1 exchange); "
-                   "the MPS over the full depth at this dp: 22 %")
+@pytest.mark.xfail(strict=True, reason="measured 33.7 % (30.5 % with the session-1 MPS "
+                   "gradient, 42.5 % with the session-1 exchange); the MPS over the full depth "
+                   "at this dp: 22 %")
 def test_surface_rms_difference_within_10_percent_of_the_wave_height(profiles):
     eta, ref = profiles
     height = ref.max() - ref.min()
@@ -65,8 +67,9 @@ def test_surface_rms_difference_within_10_percent_of_the_wave_height(profiles):
     assert rms <= 0.10 * height, f"RMS difference {100 * rms / height:.1f} % of {height:.4f} m"
 
 
-@pytest.mark.xfail(strict=True, reason="measured: highest crest 0.25 m (17 % of a wavelength) "
-                   "ahead of the reference's (session 1: 0.36 m; MPS over the full depth 0.17 m)")
+@pytest.mark.xfail(strict=True, reason="measured: highest crest 0.37 m (24 % of a wavelength) "
+                   "off the reference's (session-1 MPS gradient: 0.25 m; session-1 exchange: "
+                   "0.36 m; MPS over the full depth 0.17 m)")
 def test_highest_crest_within_5_percent_of_a_wavelength(profiles):
     eta, ref = profiles
     shift = abs(XS[np.nanargmax(eta)] - XS[np.nanargmax(ref)])
