@@ -11,8 +11,9 @@ mid-tank within 13 mm, i.e. the level of the MPS region's own still-water noise 
 velocity 0.03-0.09 m/s with the row held, solvers/mps/README.md "Known problems"); with a
 10 dp cutoff max |u_z| = 0.25 m/s or the run stops (a particle pushed through the row). With
 the session-2 demo (restoring term c = 1 m/s^2 and the kinetic head in q, tapered filter
-0.8 m / 0.4 m): max |u_z| 0.048 m/s, row 0.95 dp, surface 0.66 dp; the 10 dp sharp cutoff
-0.150 m/s.
+0.8 m / 0.4 m): max |u_z| 0.048 m/s, row 0.95 dp, surface 0.66 dp, the 10 dp sharp cutoff
+0.150 m/s (former 'stabilised' MPS gradient); 0.034 m/s, 0.73 dp, 0.32 dp and 0.128 m/s with
+main's 'corrected' gradient.
 
 The figures are noise-driven and shift with any change of the MPS numerics, so the bounds
 are: u_z below 0.12 m/s and less than half the 10 dp-cutoff run's (or that run stops); the
