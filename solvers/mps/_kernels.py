@@ -28,7 +28,7 @@ DUMMY = 2
 GHOST = 3
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _weight(r, re, ktype):
     if r >= re or r <= 0.0:
         return 0.0
@@ -37,13 +37,13 @@ def _weight(r, re, ktype):
     return 3.0 * re / (r * r * r)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def weight(r, re, ktype):
     """Kernel value: ``re/r - 1`` (ktype 0) or ``3 re/r^3`` (ktype 1) for 0 < r < re, else 0."""
     return _weight(r, re, ktype)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def cell_sort(pos, x0, z0, cell, ncx, ncz):
     """Counting sort of particles into square cells of side ``cell``.
 
@@ -77,7 +77,7 @@ def cell_sort(pos, x0, z0, cell, ncx, ncz):
     return count, order
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def neighbour_list(pos, active, x0, z0, cell, ncx, ncz, rc):
     """All pairs closer than ``rc`` by a cell-list search (cell side >= rc), CSR form.
 
@@ -85,21 +85,23 @@ def neighbour_list(pos, active, x0, z0, cell, ncx, ncz, rc):
 
     Returns
     -------
-    indptr : (n+1,) int64; indices : (nnz,) int64 — neighbours of each particle in increasing
-    order of cell then of index (self excluded).
+    indptr : (n+1,) uint32; indices : (nnz,) uint32 — neighbours of each particle in
+    increasing order of cell then of index (self excluded). Unsigned, so that the kernels'
+    gathers ``pos[indices[k]]`` skip numba's negative-index test (about half the cost of a
+    pair loop).
     """
     n = pos.shape[0]
     start, order = cell_sort(pos, x0, z0, cell, ncx, ncz)
     rc2 = rc * rc
-    counts = np.zeros(n + 1, np.int64)
+    counts = np.zeros(n + 1, np.uint32)
     for sweep in range(2):
         if sweep == 1:
             for i in range(n):
                 counts[i + 1] += counts[i]
-            indices = np.empty(counts[n], np.int64)
+            indices = np.empty(counts[n], np.uint32)
             fill = counts[:-1].copy()
         else:
-            indices = np.empty(0, np.int64)
+            indices = np.empty(0, np.uint32)
             fill = counts[:-1].copy()
         for i in range(n):
             if not active[i]:
@@ -132,7 +134,68 @@ def neighbour_list(pos, active, x0, z0, cell, ncx, ncz, rc):
     return counts, indices
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
+def row_sort_permutation(indptr, indices):
+    """Positions of each row's entries in increasing order of neighbour index:
+    ``indices[perm[indptr[i]:indptr[i+1]]]`` is sorted (insertion sort; once per Verlet-list
+    build)."""
+    perm = np.empty(indices.shape[0], np.uint32)
+    for i in range(indptr.shape[0] - 1):
+        a = np.int64(indptr[i])
+        b = np.int64(indptr[i + 1])
+        for k in range(a, b):
+            v = k
+            while v > a and indices[perm[v - 1]] > indices[k]:
+                perm[v] = perm[v - 1]
+                v -= 1
+            perm[v] = k
+    return perm
+
+
+@numba.njit(cache=True, error_model="numpy")
+def split_neighbour_list(pos, indptr, indices, r1, r2):
+    """The pairs of a neighbour list that are closer than ``r1`` and than ``r2`` at the
+    current positions: two CSR sub-lists, each row in the order of the full list (sort the
+    full list's rows by index with :func:`row_sort_permutation` to get sorted sub-lists, as
+    :func:`ppe_matrix_sorted` needs).
+
+    A kernel of radius re <= r1 gives bit for bit the same result on the first sub-list as on
+    the full list: the pairs dropped are those its own test ``r < re`` drops (the test here
+    is ``r^2 < r1^2 (1 + 1e-12)``, looser). On the lattice of the MPS step, 2.1 dp keeps 12 of
+    the 34 pairs per particle of the 3.1 dp + skin list, 3.1 dp keeps 28.
+
+    Returns
+    -------
+    indptr1, indices1, indptr2, indices2 : uint32 arrays.
+    """
+    n = pos.shape[0]
+    c1 = r1 * r1 * (1.0 + 1e-12)
+    c2 = r2 * r2 * (1.0 + 1e-12)
+    nnz = indices.shape[0]
+    ip1 = np.zeros(n + 1, np.uint32)
+    ip2 = np.zeros(n + 1, np.uint32)
+    ix1 = np.empty(nnz, np.uint32)
+    ix2 = np.empty(nnz, np.uint32)
+    q1 = 0
+    q2 = 0
+    for i in range(n):
+        xi = pos[i, 0]
+        zi = pos[i, 1]
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            dx = pos[j, 0] - xi
+            dz = pos[j, 1] - zi
+            d2 = dx * dx + dz * dz
+            ix1[q1] = j          # written always, kept only if close: no branch to mispredict
+            ix2[q2] = j
+            q1 += d2 < c1
+            q2 += d2 < c2
+        ip1[i + 1] = q1
+        ip2[i + 1] = q2
+    return ip1, ix1[:q1], ip2, ix2[:q2]
+
+
+@numba.njit(cache=True, error_model="numpy")
 def number_density(pos, indptr, indices, re, ktype):
     """Particle number density ``n_i = sum_j w(|r_j - r_i|)`` (Koshizuka & Oka 1996, eq. 4).
 
@@ -151,7 +214,7 @@ def number_density(pos, indptr, indices, re, ktype):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def neighbour_asymmetry(pos, indptr, indices, re, mask):
     """Length of the weighted mean direction to the neighbours,
     ``|F_i| = |(1/n_i) sum_j w_ij (r_j - r_i)/r_ij|`` (standard weight, radius re).
@@ -182,7 +245,7 @@ def neighbour_asymmetry(pos, indptr, indices, re, mask):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def laplacian_vector(pos, vel, kind, indptr, indices, re, ktype, coef):
     """MPS Laplacian of the velocity on fluid particles,
     ``<lap u>_i = coef * sum_j K(r_ij) (u_j - u_i)`` over fluid and wall neighbours
@@ -210,7 +273,7 @@ def laplacian_vector(pos, vel, kind, indptr, indices, re, ktype, coef):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def divergence(pos, vel, kind, indptr, indices, re, coef):
     """MPS divergence ``<div u>_i = (d/n0) sum_j (u_j - u_i).(r_j - r_i) w_ij / r_ij^2``
     (Koshizuka & Oka 1996 gradient model applied to u), ``coef = d/n0``, over fluid and wall
@@ -235,7 +298,7 @@ def divergence(pos, vel, kind, indptr, indices, re, coef):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def ppe_matrix(pos, kind, surface, m, indptr, indices, re, ktype, lap_coef, diag_shift,
                dirichlet_diag):
     """Assemble the pressure Poisson matrix in CSR form over the first ``m`` particles
@@ -311,7 +374,69 @@ def ppe_matrix(pos, kind, surface, m, indptr, indices, re, ktype, lap_coef, diag
     return a_indptr, a_indices, a_data
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
+def ppe_matrix_sorted(pos, kind, surface, m, indptr, indices, re, ktype, lap_coef, diag_shift,
+                      dirichlet_diag):
+    """:func:`ppe_matrix` in one pass, for a neighbour list whose rows are sorted by index
+    (the re_lap sub-list of :func:`split_neighbour_list`): the same matrix (pattern, order
+    and off-diagonal values; the diagonal sums its terms in list order). Each row is written
+    straight into a buffer of the list's row length + 1 (no counting pass, no sorting), then
+    the buffer is cut to the entries written.
+
+    Returns
+    -------
+    a_indptr (m+1,) uint32, a_indices (nnz,) uint32, a_data (nnz,) float (view the index
+    arrays as int32 for scipy).
+    """
+    re2 = re * re
+    cap = np.int64(indptr[m]) + m
+    b_ix = np.empty(cap, np.uint32)
+    b_dat = np.empty(cap)
+    a_indptr = np.zeros(m + 1, np.uint32)
+    q = np.uint32(0)
+    one = np.uint32(1)
+    for i in range(m):
+        if kind[i] > WALL or surface[i]:
+            b_ix[q] = i
+            b_dat[q] = dirichlet_diag
+            q += one
+            a_indptr[i + 1] = q
+            continue
+        xi = pos[i, 0]
+        zi = pos[i, 1]
+        diag = diag_shift
+        dpos = q
+        placed = False
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if kind[j] > WALL:
+                continue
+            dx = pos[j, 0] - xi
+            dz = pos[j, 1] - zi
+            r2 = dx * dx + dz * dz
+            if not (0.0 < r2 < re2):
+                continue
+            r = np.sqrt(r2)
+            w = re / r - 1.0 if ktype == 0 else 3.0 * re / (r * r2)
+            diag += lap_coef * w
+            if j < m and not surface[j]:
+                if not placed and j > i:
+                    dpos = q            # the diagonal's slot, in column order
+                    q += one
+                    placed = True
+                b_ix[q] = j
+                b_dat[q] = -lap_coef * w
+                q += one
+        if not placed:
+            dpos = q
+            q += one
+        b_ix[dpos] = i
+        b_dat[dpos] = diag
+        a_indptr[i + 1] = q
+    return a_indptr, b_ix[:q], b_dat[:q]
+
+
+@numba.njit(cache=True, error_model="numpy")
 def neighbourhood_minimum(pos, p, kind, indptr, indices, re):
     """``p_hat_i = min(p_i, min_j p_j)`` over fluid/wall neighbours within re (Koshizuka &
     Oka 1996, used to keep the gradient model repulsive)."""
@@ -331,7 +456,7 @@ def neighbourhood_minimum(pos, p, kind, indptr, indices, re):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def pressure_gradient(pos, p, p_hat, kind, indptr, indices, re, coef, mode, maxkind):
     """Pressure gradient on fluid particles (zero elsewhere); neighbours j with
     ``kind[j] <= maxkind`` (1: fluid and wall; 2: also dummies, which then need a pressure).
@@ -376,7 +501,7 @@ def pressure_gradient(pos, p, p_hat, kind, indptr, indices, re, coef, mode, maxk
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def collision(pos, vel, kind, indptr, indices, dist, restitution):
     """Velocity change of the collision model (Koshizuka, Nobe & Oka 1998): a fluid particle i
     approaching a neighbour j closer than ``dist`` loses the approaching part of its relative
@@ -414,7 +539,31 @@ def collision(pos, vel, kind, indptr, indices, dist, restitution):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
+def all_finite(pos, vel):
+    """True if every position and velocity is finite (the fast test before the detailed
+    check that names the particle)."""
+    for i in range(pos.shape[0]):
+        if not (np.isfinite(pos[i, 0]) and np.isfinite(pos[i, 1]) and np.isfinite(vel[i, 0])
+                and np.isfinite(vel[i, 1])):
+            return False
+    return True
+
+
+@numba.njit(cache=True, error_model="numpy")
+def state_ok(pos, vel, p, kind, x0, x1, z0, z1):
+    """True if positions, velocities and pressures are finite and every fluid particle lies
+    in the box ``[x0, x1] x [z0, z1]`` (the solver's safety check, fast path)."""
+    for i in range(pos.shape[0]):
+        if not (np.isfinite(pos[i, 0]) and np.isfinite(pos[i, 1]) and np.isfinite(vel[i, 0])
+                and np.isfinite(vel[i, 1]) and np.isfinite(p[i])):
+            return False
+        if kind[i] == FLUID and not (x0 <= pos[i, 0] <= x1 and z0 <= pos[i, 1] <= z1):
+            return False
+    return True
+
+
+@numba.njit(cache=True, error_model="numpy")
 def max_displacement2(pos, ref):
     """Largest squared displacement ``max_i |pos_i - ref_i|^2`` (Verlet-list rebuild test)."""
     m = 0.0
@@ -427,7 +576,209 @@ def max_displacement2(pos, ref):
     return m
 
 
-@numba.njit(cache=True)
+# ---------------------------------------------------------------------------- pressure solve
+# An algebraic multigrid hierarchy is passed as a tuple of flat arrays (``hierarchy`` below):
+# ``(lev, a_ip, a_ix, a_dat, invd, p_ip, p_ix, p_dat, cinv)``, where row l of the int64 table
+# ``lev`` holds, for level l (0 = finest, L-1 = coarsest), ``[n_l, vec_off, a_ptr_off,
+# p_ptr_off]``: level l's CSR operator A_l is ``a_ip[a_ptr_off : a_ptr_off + n_l + 1]``
+# (absolute positions into a_ix/a_dat, column indices local to the level), its inverse
+# diagonal ``invd[vec_off : vec_off + n_l]``; the prolongation P_l (n_l x n_{l+1}) likewise in
+# p_* (levels 0..L-2; the restriction is P_l^T); ``cinv`` the (n_{L-1}, n_{L-1})
+# pseudo-inverse of the coarsest operator. Index arrays are unsigned (uint32): numba then
+# skips the negative-index test on every gather, which halves the cost of these loops. Level
+# 0's operator is not stored: the current matrix is passed in its place (the hierarchy is
+# reused over many steps while the fine matrix changes slowly).
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _gs(ip, ix, dat, invd, x, b, forward):
+    """One Gauss-Seidel sweep ``x_i += (b_i - sum_j a_ij x_j) / a_ii`` over the rows of a
+    CSR operator (forward or backward)."""
+    n = x.shape[0]
+    for k in range(n):
+        i = k if forward else n - 1 - k
+        s = 0.0
+        for q in range(ip[i], ip[i + 1]):
+            s += dat[q] * x[ix[q]]
+        x[i] += (b[i] - s) * invd[i]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _restrict(ip, ix, dat, x, b, p_ip, p_ix, p_dat, bc):
+    """Coarse right-hand side ``b_c = P^T (b - A x)``, the residual scattered row by row."""
+    bc[:] = 0.0
+    for i in range(x.shape[0]):
+        t = b[i]
+        for u in range(ip[i], ip[i + 1]):
+            t -= dat[u] * x[ix[u]]
+        for q in range(p_ip[i], p_ip[i + 1]):
+            bc[p_ix[q]] += p_dat[q] * t
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _prolong(p_ip, p_ix, p_dat, xc, x):
+    """``x += P x_c``."""
+    for i in range(x.shape[0]):
+        s = 0.0
+        for q in range(p_ip[i], p_ip[i + 1]):
+            s += p_dat[q] * xc[p_ix[q]]
+        x[i] += s
+
+
+@numba.njit(cache=True, error_model="numpy")
+def amg_vcycle(f_ip, f_ix, f_dat, f_invd, hierarchy, rhs, out, xw, bw):
+    """One V-cycle of the multigrid preconditioner, ``out = M^-1 rhs``, zero initial guess.
+
+    On every level but the coarsest: symmetric Gauss-Seidel (a forward then a backward
+    sweep) before and after the coarse-grid correction; the residual is restricted with
+    ``P_l^T``, the correction prolongated with P_l; the coarsest level is solved with its
+    pseudo-inverse. Pre- and post-smoother are adjoint, so M is symmetric (the cycle of
+    pyamg's smoothed-aggregation solver; Vanek, Mandel & Brezina 1996). The finest operator
+    is ``(f_ip, f_ix, f_dat)`` (uint32 index arrays) with inverse diagonal ``f_invd``; ``xw``,
+    ``bw`` are work vectors of the total length of all levels.
+    """
+    lev, a_ip, a_ix, a_dat, invd, p_ip, p_ix, p_dat, cinv = hierarchy
+    nl = lev.shape[0]
+    n0 = lev[0, 0]
+    xw[:] = 0.0
+    bw[:n0] = rhs
+    for lv in range(nl - 1):
+        n = lev[lv, 0]
+        vo = lev[lv, 1]
+        vc = lev[lv + 1, 1]
+        nc = lev[lv + 1, 0]
+        po = lev[lv, 3]
+        x = xw[vo:vo + n]
+        b = bw[vo:vo + n]
+        pip = p_ip[po:po + n + 1]
+        if lv == 0:
+            _gs(f_ip, f_ix, f_dat, f_invd, x, b, True)
+            _gs(f_ip, f_ix, f_dat, f_invd, x, b, False)
+            _restrict(f_ip, f_ix, f_dat, x, b, pip, p_ix, p_dat, bw[vc:vc + nc])
+        else:
+            ip = a_ip[lev[lv, 2]:lev[lv, 2] + n + 1]
+            dv = invd[vo:vo + n]
+            _gs(ip, a_ix, a_dat, dv, x, b, True)
+            _gs(ip, a_ix, a_dat, dv, x, b, False)
+            _restrict(ip, a_ix, a_dat, x, b, pip, p_ix, p_dat, bw[vc:vc + nc])
+    n = lev[nl - 1, 0]
+    vo = lev[nl - 1, 1]
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += cinv[i, j] * bw[vo + j]
+        xw[vo + i] = s
+    for lv in range(nl - 2, -1, -1):
+        n = lev[lv, 0]
+        vo = lev[lv, 1]
+        vc = lev[lv + 1, 1]
+        nc = lev[lv + 1, 0]
+        po = lev[lv, 3]
+        x = xw[vo:vo + n]
+        b = bw[vo:vo + n]
+        _prolong(p_ip[po:po + n + 1], p_ix, p_dat, xw[vc:vc + nc], x)
+        if lv == 0:
+            _gs(f_ip, f_ix, f_dat, f_invd, x, b, True)
+            _gs(f_ip, f_ix, f_dat, f_invd, x, b, False)
+        else:
+            ip = a_ip[lev[lv, 2]:lev[lv, 2] + n + 1]
+            dv = invd[vo:vo + n]
+            _gs(ip, a_ix, a_dat, dv, x, b, True)
+            _gs(ip, a_ix, a_dat, dv, x, b, False)
+    out[:] = xw[:n0]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _spmv(ip, ix, dat, x, out):
+    for i in range(out.shape[0]):
+        s = 0.0
+        for q in range(ip[i], ip[i + 1]):
+            s += dat[q] * x[ix[q]]
+        out[i] = s
+
+
+@numba.njit(cache=True, error_model="numpy")
+def amg_pcg(a_ip, a_ix, a_dat, b, x0, rtol, maxiter, hierarchy):
+    """Preconditioned conjugate gradients for the SPD system ``A x = b`` (Hestenes & Stiefel
+    1952) with the multigrid V-cycle :func:`amg_vcycle` as preconditioner, from ``x0``;
+    ``A`` in CSR form with uint32 index arrays.
+
+    Stops when the recursively updated residual satisfies ``|r| <= rtol |b|`` or after
+    ``maxiter`` iterations (scipy's criterion).
+
+    Returns
+    -------
+    x (n,), iterations, true relative residual ``|b - A x| / |b|`` (0 if b = 0, x = 0),
+    converged (bool).
+    """
+    n = b.shape[0]
+    lev = hierarchy[0]
+    last = lev.shape[0] - 1
+    ntot = lev[last, 1] + lev[last, 0]
+    xw = np.zeros(ntot)
+    bw = np.zeros(ntot)
+    invd = np.empty(n)
+    for i in range(n):
+        d = 0.0
+        for q in range(a_ip[i], a_ip[i + 1]):
+            if a_ix[q] == i:
+                d += a_dat[q]
+        invd[i] = 1.0 / d
+    bnorm = 0.0
+    for i in range(n):
+        bnorm += b[i] * b[i]
+    bnorm = np.sqrt(bnorm)
+    if bnorm == 0.0:
+        return np.zeros(n), 0, 0.0, True
+    x = x0.copy()
+    r = np.empty(n)
+    _spmv(a_ip, a_ix, a_dat, x, r)
+    rr = 0.0
+    for i in range(n):
+        r[i] = b[i] - r[i]
+        rr += r[i] * r[i]
+    it = 0
+    converged = np.sqrt(rr) <= rtol * bnorm
+    if not converged:
+        z = np.empty(n)
+        q = np.empty(n)
+        amg_vcycle(a_ip, a_ix, a_dat, invd, hierarchy, r, z, xw, bw)
+        p = z.copy()
+        rz = 0.0
+        for i in range(n):
+            rz += r[i] * z[i]
+        while it < maxiter:
+            it += 1
+            _spmv(a_ip, a_ix, a_dat, p, q)
+            pq = 0.0
+            for i in range(n):
+                pq += p[i] * q[i]
+            alpha = rz / pq
+            rr = 0.0
+            for i in range(n):
+                x[i] += alpha * p[i]
+                r[i] -= alpha * q[i]
+                rr += r[i] * r[i]
+            if np.sqrt(rr) <= rtol * bnorm:
+                converged = True
+                break
+            amg_vcycle(a_ip, a_ix, a_dat, invd, hierarchy, r, z, xw, bw)
+            rz_new = 0.0
+            for i in range(n):
+                rz_new += r[i] * z[i]
+            beta = rz_new / rz
+            rz = rz_new
+            for i in range(n):
+                p[i] = z[i] + beta * p[i]
+    _spmv(a_ip, a_ix, a_dat, x, r)
+    res = 0.0
+    for i in range(n):
+        t = b[i] - r[i]
+        res += t * t
+    return x, it, np.sqrt(res) / bnorm, converged
+
+
+@numba.njit(cache=True, error_model="numpy")
 def shifting(pos, kind, mask, indptr, indices, re, coef, dp):
     """Particle shifting (after Xu, Stansby & Laurence 2009, JCP 228:6703; Khayyer, Gotoh &
     Shimizu 2017, JCP 332:236): a displacement away from crowded neighbours,
@@ -463,7 +814,7 @@ def shifting(pos, kind, mask, indptr, indices, re, coef, dp):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def short_range_repulsion(pos, p, p_hat, kind, indptr, indices, rs, coef, p_floor, maxkind):
     """Short-range stabiliser of the pressure gradient (gradient ``"stabilised"``), on fluid
     particles (zero elsewhere):
@@ -504,7 +855,7 @@ def short_range_repulsion(pos, p, p_hat, kind, indptr, indices, rs, coef, p_floo
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def surface_normal(pos, kind, indptr, indices, re, mask):
     """Outward unit normal of a free-surface particle, ``-F_i / |F_i|`` with
     ``F_i = sum_j w_ij (r_j - r_i)/r_ij`` over non-ghost neighbours within re (the direction of
@@ -581,4 +932,81 @@ def gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, eig_min, 
             out[i, 0] = azz / det
             out[i, 1] = -axz / det
             out[i, 2] = axx / det
+    return out
+
+
+@numba.njit(cache=True, error_model="numpy")
+def corrected_gradient(pos, p, kind, indptr, indices, re, coef, maxkind, eig_min, mask, rs,
+                       rep, p_floor):
+    """The ``'corrected'`` pressure gradient in one pass over the pairs (fast path; the solver's
+    reference path calls the four kernels below one after the other, and this one gives bit
+    for bit their result): on fluid particles
+
+    ``grad_i = C_i g_i + 2 max(rep p_i - rep p_hat_i, p_floor) coef sum_(r<rs) (rs/r - 1)
+    r_ij / r_ij^2`` with ``g_i = coef sum_j (p_j - p_i) r_ij w_ij / r_ij^2``
+    (:func:`pressure_gradient` mode 0), ``C_i`` the inverse moment matrix where ``mask``
+    (:func:`gradient_correction`, Khayyer & Gotoh 2011), ``p_hat_i`` the neighbourhood minimum
+    over fluid and wall neighbours (:func:`neighbourhood_minimum`) and the short-range term of
+    :func:`short_range_repulsion` with the pressures scaled by ``rep``. Neighbours with
+    ``kind[j] <= maxkind`` (p_hat: fluid and wall). Zero on non-fluid particles.
+    """
+    n = pos.shape[0]
+    out = np.zeros((n, 2))
+    re2 = re * re
+    rs2 = rs * rs
+    for i in range(n):
+        if kind[i] != FLUID:
+            continue
+        xi = pos[i, 0]
+        zi = pos[i, 1]
+        pi = p[i]
+        v = pi
+        gx = 0.0
+        gz = 0.0
+        axx = 0.0
+        axz = 0.0
+        azz = 0.0
+        hx = 0.0
+        hz = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            dx = pos[j, 0] - xi
+            dz = pos[j, 1] - zi
+            r2 = dx * dx + dz * dz
+            if kind[j] <= WALL and r2 < re2 and p[j] < v:
+                v = p[j]
+            if kind[j] > maxkind:
+                continue
+            r = np.sqrt(r2)
+            w = _weight(r, re, 0)
+            if w != 0.0:
+                dpj = p[j] - pi
+                gx += dpj * dx * w / r2
+                gz += dpj * dz * w / r2
+                axx += w * dx * dx / r2
+                axz += w * dx * dz / r2
+                azz += w * dz * dz / r2
+            if 0.0 < r2 < rs2:
+                wr = rs / r - 1.0
+                hx += wr * dx / r2
+                hz += wr * dz / r2
+        gx = coef * gx
+        gz = coef * gz
+        c0 = 1.0
+        c1 = 0.0
+        c2 = 1.0
+        if mask[i]:
+            axx *= coef
+            axz *= coef
+            azz *= coef
+            det = axx * azz - axz * axz
+            half = 0.5 * (axx + azz)
+            lmin = half - np.sqrt(max(half * half - det, 0.0))
+            if lmin >= eig_min and det > 0.0:
+                c0 = azz / det
+                c1 = -axz / det
+                c2 = axx / det
+        s = 2.0 * max(rep * pi - rep * v, p_floor) * coef
+        out[i, 0] = (c0 * gx + c1 * gz) + s * hx
+        out[i, 1] = (c1 * gx + c2 * gz) + s * hz
     return out

@@ -173,6 +173,10 @@ class Settings:
     cg_maxiter: int = param(300, doc="CG iteration limit (not converged: SolverDiverged)", gt=0)
     amg_reuse: int = param(100, doc="reuse the AMG hierarchy over this many solves (rebuilt "
                           "earlier when the CG iteration count doubles)", gt=0)
+    amg_strength: float = param(0.05, doc="strength-of-connection threshold of the AMG "
+                                "aggregation (|a_ij| >= theta sqrt(a_ii a_jj)); 0.05 halved "
+                                "the CG iterations against 0 (solvers/mps/README.md, "
+                                "throughput)", ge=0, lt=1)
     skin: float = param(0.3, doc="Verlet skin of the neighbour list, in dp", ge=0)
     tank: TankSettings = param(TankSettings(), doc="tank geometry")
     wavemaker: WavemakerSettings = param(WavemakerSettings(), doc="wavemaker")
@@ -223,9 +227,13 @@ class MPSSolver(Solver):
     Settings = Settings
     version = "0.1"
 
-    def __init__(self, settings: Settings, name: str = "mps") -> None:
+    def __init__(self, settings: Settings, name: str = "mps", reference: bool = False) -> None:
         super().__init__(settings, name)
         s = settings
+        # reference=True: the slow reference path (scipy CG with pyamg's V-cycle, strength
+        # threshold 0, every kernel on the full Verlet list), kept for the test that the fast
+        # path agrees with it
+        self.reference = bool(reference)
         self.lownoise = s.formulation == "lownoise"
         pick = lambda v, plain, low: (low if self.lownoise else plain) if v == "auto" else v
         self.grad_mode = {"plain": 0, "symmetric": 1, "offset": 2, "stabilised": 3,
@@ -247,6 +255,8 @@ class MPSSolver(Solver):
         self.lap_coef = 4.0 / (n0_l * lam_l)
         self.grad_coef = 2.0 / self.n0
         self.timings: dict[str, float] = {}
+        self.cpu_timings: dict[str, float] = {}
+        self._cpu_tic = 0.0
         self.last_solve = None
 
     # ------------------------------------------------------------------ set-up
@@ -302,7 +312,12 @@ class MPSSolver(Solver):
         self.cell = self.rc
         self.ncx = int(math.ceil((self.box[1] - self.box[0]) / self.cell)) + 1
         self.ncz = int(math.ceil((self.box[3] - self.box[2]) / self.cell)) + 1
-        self.psolver = PressureSolver(s.cg_rtol, s.cg_maxiter, s.amg_reuse)
+        if self.reference:
+            self.psolver = PressureSolver(s.cg_rtol, s.cg_maxiter, s.amg_reuse, theta=0.0,
+                                          engine="scipy")
+        else:
+            self.psolver = PressureSolver(s.cg_rtol, s.cg_maxiter, s.amg_reuse,
+                                          theta=s.amg_strength, engine="numba")
         self._nl = None
         self._nl_pos = None
         self._asym_flat = self._flat_surface_asymmetry()
@@ -312,7 +327,8 @@ class MPSSolver(Solver):
         fl = self.kind <= K.WALL
         self.p[fl] = np.maximum(s.rho * s.g * (t.water_level - self.pos[fl, 1]), 0.0)
         self._refresh_neighbours(force=True)
-        self.ndens = K.number_density(self.pos, *self._nl, self.re_n, 0)
+        self._split_neighbours()
+        self.ndens = K.number_density(self.pos, *self._nl_n, self.re_n, 0)
         self._detect_surface()
 
     def _dummy_parents(self) -> None:
@@ -352,8 +368,28 @@ class MPSSolver(Solver):
         active = self.kind != K.GHOST
         self._nl = K.neighbour_list(self.pos, active, self.box[0], self.box[2], self.cell,
                                     self.ncx, self.ncz, self.rc)
+        if not self.reference:
+            # rows in order of index (the PPE rows then need no sorting; the reference path
+            # keeps the search's cell order)
+            ip, ix = self._nl
+            self._nl = (ip, ix[K.row_sort_permutation(ip, ix)])
         self._nl_pos = self.pos.copy()
         self.rebuilds = getattr(self, "rebuilds", 0) + 1
+
+    def _split_neighbours(self) -> None:
+        """Sub-lists of the Verlet list at the current positions: ``_nl_n`` the pairs within
+        re_n (number density, divergence, gradient, surface), ``_nl_lap`` those within re_lap
+        (PPE matrix); bit for bit the same results as on the full list at a third (re_n) of
+        the pairs. On the fast path the rows are in order of index (the reference path's list
+        is in the cell order of the search: sums then agree to round-off). Valid until the
+        positions change."""
+        if self.reference:
+            self._nl_n = self._nl_lap = self._nl
+            return
+        ip1, ix1, ip2, ix2 = K.split_neighbour_list(self.pos, *self._nl, self.re_n,
+                                                    self.re_lap)
+        self._nl_n = (ip1, ix1)
+        self._nl_lap = (ip2, ix2)
 
     def _wall_motion(self, t: float):
         """Translation (sx, sz), rotation theta about the pivot, and their rates, of the
@@ -425,7 +461,7 @@ class MPSSolver(Solver):
         cand = low & ~very_low
         surf = very_low.copy()
         if np.any(cand):
-            asym = K.neighbour_asymmetry(self.pos, *self._nl, self.re_n, cand)
+            asym = K.neighbour_asymmetry(self.pos, *self._nl_n, self.re_n, cand)
             surf |= cand & (asym > s.asymmetry)
         surf &= self.kind <= K.WALL
         self.surface = surf
@@ -433,8 +469,8 @@ class MPSSolver(Solver):
     # ------------------------------------------------------------------ time stepping
     def max_stable_dt(self) -> float:
         s = self.settings
-        fl = self.kind == K.FLUID
-        umax = float(np.sqrt((self.vel[fl] ** 2).sum(1).max())) if np.any(fl) else 0.0
+        v = self.vel[self._fluid()]
+        umax = float(np.sqrt((v ** 2).sum(1).max())) if v.size else 0.0
         dt = s.dt_max
         if umax > 0:
             dt = min(dt, s.courant * s.dp / umax)
@@ -456,16 +492,23 @@ class MPSSolver(Solver):
             raise
 
     def _tick(self, key: str, t0: float) -> float:
+        """Add the wall time since t0 to stage ``key`` (``timings``), and the process CPU
+        time since the last tick to ``cpu_timings`` (on a shared machine the CPU time is the
+        steadier figure)."""
         t1 = _time.perf_counter()
+        c1 = _time.process_time()
         self.timings[key] = self.timings.get(key, 0.0) + (t1 - t0)
+        self.cpu_timings[key] = self.cpu_timings.get(key, 0.0) + (c1 - self._cpu_tic)
+        self._cpu_tic = c1
         return t1
 
     def _step(self, dt: float) -> None:
         s = self.settings
         tic = _time.perf_counter()
-        fl = self.kind == K.FLUID
+        self._cpu_tic = _time.process_time()
+        fl = self._fluid()
         t_new = self.time + dt
-        if not (np.isfinite(self.pos).all() and np.isfinite(self.vel).all()):
+        if not K.all_finite(self.pos, self.vel):
             self._check()
         # 1. explicit viscosity and gravity, temporary positions
         self._refresh_neighbours()
@@ -491,19 +534,22 @@ class MPSSolver(Solver):
             self.vel += dv
             self.pos += dt * dv
         tic = self._tick("collision", tic)
-        # 2. number density and free surface at r*
-        self.ndens = K.number_density(self.pos, *self._nl, self.re_n, 0)
+        # 2. number density and free surface at r* (positions fixed until the correction)
+        self._split_neighbours()
+        tic = self._tick("neighbours", tic)
+        self.ndens = K.number_density(self.pos, *self._nl_n, self.re_n, 0)
         self._detect_surface()
         tic = self._tick("surface", tic)
         # 3. pressure Poisson equation
         m = self.m
-        a_ip, a_ix, a_dat = K.ppe_matrix(self.pos, self.kind, self.surface, m, *self._nl,
-                                         self.re_lap, self.ktype_lap, dt * dt * self.lap_coef,
-                                         s.alpha * s.rho, dt * dt * self.lap_coef * self.n0_lap)
-        a = sp.csr_matrix((a_dat, a_ix, a_ip), shape=(m, m))
+        ppe = K.ppe_matrix if self.reference else K.ppe_matrix_sorted
+        a_ip, a_ix, a_dat = ppe(self.pos, self.kind, self.surface, m, *self._nl_lap,
+                                self.re_lap, self.ktype_lap, dt * dt * self.lap_coef,
+                                s.alpha * s.rho, dt * dt * self.lap_coef * self.n0_lap)
+        a = sp.csr_matrix((a_dat, a_ix.view(np.int32), a_ip.view(np.int32)), shape=(m, m))
         rel = (self.ndens[:m] - self.n0) / self.n0
         if self.mixed_source:
-            div = K.divergence(self.pos, self.vel, self.kind, *self._nl, self.re_n,
+            div = K.divergence(self.pos, self.vel, self.kind, *self._nl_n, self.re_n,
                                self.grad_coef)[:m]
             b = -s.rho * dt * div + s.gamma_mixed * s.rho * rel
         else:
@@ -528,51 +574,70 @@ class MPSSolver(Solver):
         # 4. pressure-gradient correction
         if self.grad_mode > 0:
             self._dummy_pressure()
-        phat = K.neighbourhood_minimum(self.pos, self.p, self.kind, *self._nl, self.re_n)
+        fused = self.grad_mode == 4 and not self.reference   # phat inside the fused kernel
+        phat = None if fused else K.neighbourhood_minimum(self.pos, self.p, self.kind,
+                                                          *self._nl_n, self.re_n)
         grad = self._gradient(phat)
         du = -(dt / s.rho) * grad[fl]
         self.vel[fl] += du
         self.pos[fl] += dt * du
         if self.shift_coef > 0:
-            ok = fl & ~self.surface & (self.ndens >= s.beta * self.n0)
+            ok = (self.kind == K.FLUID) & ~self.surface & (self.ndens >= s.beta * self.n0)
             self.pos += K.shifting(self.pos, self.kind, ok, *self._nl, self.re_n,
                                    self.shift_coef, s.dp)
         self._damping(dt)
         tic = self._tick("correction", tic)
         self.time = t_new
         self.step_count += 1
-        self._check()
+        if not K.state_ok(self.pos, self.vel, self.p, self.kind, *self.box):
+            self._check()
         self._tick("checks", tic)
 
-    def _gradient(self, phat: np.ndarray) -> np.ndarray:
-        """Pressure gradient on the fluid particles (see Settings.gradient)."""
+    def _fluid(self):
+        """Index of the fluid particles: the slice [0, n_fluid) when they are the first ones
+        (the lattice puts them first; a slice is cheaper than a mask), else the mask."""
+        fl = self.kind == K.FLUID
+        nf = int(np.count_nonzero(fl))
+        return slice(0, nf) if fl[:nf].all() else fl
+
+    def _gradient(self, phat: np.ndarray | None) -> np.ndarray:
+        """Pressure gradient on the fluid particles (see Settings.gradient); ``phat`` the
+        neighbourhood minimum (None: the fused 'corrected' kernel computes it)."""
         s = self.settings
         maxkind = K.DUMMY if self.grad_mode > 0 else K.WALL
         if self.grad_mode < 3:
-            return K.pressure_gradient(self.pos, self.p, phat, self.kind, *self._nl, self.re_n,
+            return K.pressure_gradient(self.pos, self.p, phat, self.kind, *self._nl_n, self.re_n,
                                        self.grad_coef, self.grad_mode, maxkind)
         # 'stabilised': (p_j - p_i) over re_n (exact for a linear field on a full
         # neighbourhood) + short-range repulsion below dp
-        grad = K.pressure_gradient(self.pos, self.p, self.p, self.kind, *self._nl, self.re_n,
+        if self.grad_mode == 4 and phat is None:
+            # the fast path: the four kernels below in one pass, bit for bit the same
+            mask = self.kind == K.FLUID
+            if s.correction_on == "surface":
+                mask &= self.surface
+            return K.corrected_gradient(self.pos, self.p, self.kind, *self._nl_n, self.re_n,
+                                        self.grad_coef, maxkind, s.correction_min, mask, s.dp,
+                                        s.repulsion, s.repulsion_floor * s.rho * s.g * s.dp)
+        grad = K.pressure_gradient(self.pos, self.p, self.p, self.kind, *self._nl_n, self.re_n,
                                    self.grad_coef, 0, maxkind)
         if self.grad_mode == 4:
             mask = self.kind == K.FLUID
             if s.correction_on == "surface":
                 mask &= self.surface
-            c = K.gradient_correction(self.pos, self.kind, *self._nl, self.re_n, self.grad_coef,
-                                      maxkind, s.correction_min, mask)
+            c = K.gradient_correction(self.pos, self.kind, *self._nl_n, self.re_n,
+                                      self.grad_coef, maxkind, s.correction_min, mask)
             gx = c[:, 0] * grad[:, 0] + c[:, 1] * grad[:, 1]
             grad[:, 1] = c[:, 1] * grad[:, 0] + c[:, 2] * grad[:, 1]
             grad[:, 0] = gx
         # 2 max(repulsion (p_i - p_hat_i), floor): the kernel's max(p_i - p_hat_i, floor) of
         # the scaled pressures
         grad += K.short_range_repulsion(
-            self.pos, s.repulsion * self.p, s.repulsion * phat, self.kind, *self._nl, s.dp,
+            self.pos, s.repulsion * self.p, s.repulsion * phat, self.kind, *self._nl_n, s.dp,
             self.grad_coef, s.repulsion_floor * s.rho * s.g * s.dp, maxkind)
         if s.surface_gradient and self.grad_mode == 3:
             sf = self.surface & (self.kind == K.FLUID)
             if np.any(sf):
-                nrm = K.surface_normal(self.pos, self.kind, *self._nl, self.re_n, sf)[sf]
+                nrm = K.surface_normal(self.pos, self.kind, *self._nl_n, self.re_n, sf)[sf]
                 gn = (grad[sf] * nrm).sum(1)
                 grad[sf] += gn[:, None] * nrm
         return grad
