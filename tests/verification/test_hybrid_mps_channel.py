@@ -9,10 +9,11 @@ MPS region itself, run over the full depth at the same dp (cases/wave_channel/be
 differs from the reference by 22 % there at t = 3 s (17-23 % over [0.5, 3.4] m at t = 4-6 s,
 the wave decaying to ~30 % of the reference height at x = 3 m), i.e. 7.5 particle layers over
 d damp the wave; the hybrid adds the filter's error near the plunger (the particle-free hybrid
-with a sharp 1 m low-pass: 10 %). Measured with this demo and the 'corrected' MPS gradient:
-33.7 % of 42.3 mm, highest crest at x = 1.28 m against 0.91 m (with the former 'stabilised'
-gradient 30.5 %, 1.16 m). Measured values are in the xfail reasons; the test then
-turns into a pass the day it is reached (strict).
+with a sharp 1 m low-pass: 10 %). Measured with this demo and main's MPS at f8ee877: 29.3 % of
+42.3 mm, highest crest at x = 1.04 m against 0.91 m (earlier MPS versions: 33.7 % / 1.28 m,
+30.5 % / 1.16 m): the crest figure moves with the MPS version by more than its tolerance.
+Measured values are in the xfail reasons; the test then turns into a pass the day it is
+reached (strict).
 """
 
 import tomllib
@@ -56,8 +57,8 @@ def test_reference_has_its_waves(profiles):
     assert 0.035 < ref.max() - ref.min() < 0.05      # measured 42 mm
 
 
-@pytest.mark.xfail(strict=True, reason="measured 33.7 % (30.5 % with the session-1 MPS "
-                   "gradient, 42.5 % with the session-1 exchange); the MPS over the full depth "
+@pytest.mark.xfail(strict=True, reason="measured 29.3 % (33.7 % / 30.5 % with earlier MPS "
+                   "versions, 42.5 % with the session-1 exchange); the MPS over the full depth "
                    "at this dp: 22 %")
 def test_surface_rms_difference_within_10_percent_of_the_wave_height(profiles):
     eta, ref = profiles
@@ -67,9 +68,9 @@ def test_surface_rms_difference_within_10_percent_of_the_wave_height(profiles):
     assert rms <= 0.10 * height, f"RMS difference {100 * rms / height:.1f} % of {height:.4f} m"
 
 
-@pytest.mark.xfail(strict=True, reason="measured: highest crest 0.37 m (24 % of a wavelength) "
-                   "off the reference's (session-1 MPS gradient: 0.25 m; session-1 exchange: "
-                   "0.36 m; MPS over the full depth 0.17 m)")
+@pytest.mark.xfail(strict=True, reason="measured: highest crest 0.13 m (8.6 % of a "
+                   "wavelength) off the reference's (earlier MPS versions 0.37 / 0.25 m; "
+                   "session-1 exchange 0.36 m; MPS over the full depth 0.17 m)")
 def test_highest_crest_within_5_percent_of_a_wavelength(profiles):
     eta, ref = profiles
     shift = abs(XS[np.nanargmax(eta)] - XS[np.nanargmax(ref)])
