@@ -4,12 +4,11 @@ coarse in time: t = 3 s, the first two wavelengths next to the plunger).
 ``cases/wave_channel/demo_mps.toml`` (dp = 20 mm, MPS above z = -0.15 m, linear BEM below) and
 ``cases/fnbem_channel/case.toml`` cut at t = 3 s, when the waves of the reference cover
 x < ~2 m with a height of ~42 mm over x in [0.5, 1.5] m. The issue's figure is an RMS
-difference of the free surface <= 10 % of the reference wave height; it is not reached: the
-MPS region itself, run over the full depth at the same dp (cases/wave_channel/benchmark.py),
-differs from the reference by 22 % there at t = 3 s (17-23 % over [0.5, 3.4] m at t = 4-6 s,
-the wave decaying to ~30 % of the reference height at x = 3 m), i.e. 7.5 particle layers over
-d damp the wave; the hybrid adds the filter's error near the plunger (the particle-free hybrid
-with a sharp 1 m low-pass: 10 %). Measured with this demo and main's MPS at f8ee877: 29.3 % of
+difference of the free surface <= 10 % of the reference wave height; it is not reached. The
+MPS over the full depth at the same dp (cases/wave_channel/benchmark.py's variant) now differs
+from the reference by 12 % there at t = 3 s (9-13 % over [0.5, 3.4] m at t = 4-10 s; with the
+session-1 MPS 22 %), so the rest is the exchange's: the coupled wave lags ~50 deg per metre
+(cases/wave_channel/README.md, Status). Measured with this demo and main's MPS at f8ee877: 29.3 % of
 42.3 mm, highest crest at x = 1.04 m against 0.91 m (earlier MPS versions: 33.7 % / 1.28 m,
 30.5 % / 1.16 m): the crest figure moves with the MPS version by more than its tolerance.
 Measured values are in the xfail reasons; the test then turns into a pass the day it is
@@ -59,7 +58,7 @@ def test_reference_has_its_waves(profiles):
 
 @pytest.mark.xfail(strict=True, reason="measured 29.3 % (33.7 % / 30.5 % with earlier MPS "
                    "versions, 42.5 % with the session-1 exchange); the MPS over the full depth "
-                   "at this dp: 22 %")
+                   "at this dp: 11.8 %")
 def test_surface_rms_difference_within_10_percent_of_the_wave_height(profiles):
     eta, ref = profiles
     height = ref.max() - ref.min()
