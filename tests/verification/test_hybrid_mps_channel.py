@@ -69,7 +69,7 @@ def test_surface_rms_difference_within_10_percent_of_the_wave_height(profiles):
 
 @pytest.mark.xfail(strict=True, reason="measured: highest crest 0.13 m (8.6 % of a "
                    "wavelength) off the reference's (earlier MPS versions 0.37 / 0.25 m; "
-                   "session-1 exchange 0.36 m; MPS over the full depth 0.17 m)")
+                   "session-1 exchange 0.36 m; MPS over the full depth also 0.13 m)")
 def test_highest_crest_within_5_percent_of_a_wavelength(profiles):
     eta, ref = profiles
     shift = abs(XS[np.nanargmax(eta)] - XS[np.nanargmax(ref)])
