@@ -16,8 +16,10 @@ class Interface:
     ----------
     points : (n, 2) float array, m. Positions of the boundary points (x, z).
     normals : (n, 2) float array. Unit normals at the points, pointing out of the solver's region.
-    fields : mapping name -> (n,) float array, SI units (phi in m^2/s, velocity in m/s,
-        pressure in Pa, heights in m).
+    fields : mapping name -> (n,) float array, SI units. Names in use, always in global
+        components (never signed along a normal): ``phi`` (m^2/s), ``u_x``, ``u_z`` (m/s),
+        ``u_n`` (m/s, along ``normals``), ``p`` (Pa), ``x``, ``z`` (m), ``ke`` (m^2/s^2, the
+        kinetic head |u|^2/2 of the fluid, for a Bernoulli term in a ``combine``).
     time : s, the time the data refer to.
     """
 
