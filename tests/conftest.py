@@ -16,6 +16,40 @@ import pytest  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
+def run_case_file(path: Path, t_end: float):
+    """Build the coupling of a case file, cut at ``t_end``, and advance it there (in-process)."""
+    import tomllib
+
+    from cosim.case import case_from_dict
+
+    data = tomllib.loads(path.read_text())
+    data["case"]["t_end"] = t_end
+    case = case_from_dict(data, str(path))
+    cpl = case.build()
+    cpl.initialize(0.0)
+    for _ in range(case.case.n_steps):
+        cpl.advance(case.case.dt)
+    return cpl
+
+
+def surface_profile(snap: dict, xs):
+    """Free surface of a fully nonlinear BEM snapshot, interpolated at ``xs``."""
+    import numpy as np
+
+    fs = snap["free_surface"] > 0.5
+    x, z = snap["points"][fs, 0], snap["points"][fs, 1]
+    o = np.argsort(x)
+    return np.interp(xs, x[o], z[o])
+
+
+@pytest.fixture(scope="session")
+def channel_reference_at_3s() -> dict:
+    """Snapshot of the full-depth fully nonlinear BEM channel (cases/fnbem_channel) at t = 3 s,
+    run once for every hybrid test that compares with it."""
+    return run_case_file(ROOT / "cases" / "fnbem_channel" / "case.toml", 3.0) \
+        .solvers["reference"].snapshot()
+
+
 ODE_MATRIX = "[[-1.0, 2.0, 0.0], [-2.0, -1.0, 1.0], [0.5, -1.0, -2.0]]"
 
 

@@ -10,35 +10,20 @@ lower nodes 4x finer than the upper ones (phi linearly interpolated) the same fi
 at t = 5 s: the test sees interpolation errors.
 """
 
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from cosim.case import case_from_dict
+from tests.conftest import run_case_file, surface_profile
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def surface_at(path: Path, t_end: float, solver: str, xs: np.ndarray) -> np.ndarray:
-    data = tomllib.loads(path.read_text())
-    data["case"]["t_end"] = t_end
-    case = case_from_dict(data, str(path))
-    cpl = case.build()
-    cpl.initialize(0.0)
-    for _ in range(case.case.n_steps):
-        cpl.advance(case.case.dt)
-    snap = cpl.solvers[solver].snapshot()
-    fs = snap["free_surface"] > 0.5
-    x, z = snap["points"][fs, 0], snap["points"][fs, 1]
-    o = np.argsort(x)
-    return np.interp(xs, x[o], z[o])
-
-
-def test_fnbem_upper_plus_linear_bem_lower_matches_the_full_depth_fnbem():
+def test_fnbem_upper_plus_linear_bem_lower_matches_the_full_depth_fnbem(channel_reference_at_3s):
     xs = np.linspace(0.3, 3.4, 311)
-    ref = surface_at(ROOT / "cases" / "fnbem_channel" / "case.toml", 3.0, "reference", xs)
-    hyb = surface_at(ROOT / "cases" / "wave_channel" / "fnbem_bem_b.toml", 3.0, "upper", xs)
+    ref = surface_profile(channel_reference_at_3s, xs)
+    hyb = surface_profile(run_case_file(ROOT / "cases" / "wave_channel" / "fnbem_bem_b.toml", 3.0)
+                          .solvers["upper"].snapshot(), xs)
     height = ref.max() - ref.min()
     assert height > 0.03, f"reference wave height {height:.4f} m: no waves yet?"
     rms = float(np.sqrt(np.mean((hyb - ref) ** 2)))

@@ -15,38 +15,22 @@ Measured values are in the xfail reasons; the test then turns into a pass the da
 reached (strict).
 """
 
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from cosim.case import case_from_dict
+from tests.conftest import run_case_file, surface_profile
 
 ROOT = Path(__file__).resolve().parents[2]
-T_END = 3.0
+T_END = 3.0  # the time of the shared reference snapshot (channel_reference_at_3s)
 XS = np.arange(0.5, 1.5, 0.01)
 
 
-def _run(path: Path):
-    data = tomllib.loads(path.read_text())
-    data["case"]["t_end"] = T_END
-    case = case_from_dict(data, str(path))
-    cpl = case.build()
-    cpl.initialize(0.0)
-    for _ in range(case.case.n_steps):
-        cpl.advance(case.case.dt)
-    return cpl
-
-
 @pytest.fixture(scope="module")
-def profiles():
-    ref = _run(ROOT / "cases" / "fnbem_channel" / "case.toml").solvers["reference"].snapshot()
-    fs = ref["free_surface"] > 0.5
-    x, z = ref["points"][fs, 0], ref["points"][fs, 1]
-    o = np.argsort(x)
-    eta_ref = np.interp(XS, x[o], z[o])
-    mps = _run(ROOT / "cases" / "wave_channel" / "demo_mps.toml").solvers["upper"]
+def profiles(channel_reference_at_3s):
+    eta_ref = surface_profile(channel_reference_at_3s, XS)
+    mps = run_case_file(ROOT / "cases" / "wave_channel" / "demo_mps.toml", T_END).solvers["upper"]
     eta = np.array([mps.surface_elevation(x) for x in XS])
     return eta, eta_ref
 
