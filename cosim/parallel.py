@@ -9,12 +9,27 @@ run never needs mpi4py. Every blocking operation is a polling loop that also wat
   ranks share a host): raised as :class:`RankLost` naming the rank,
 
 so a failure on one rank ends the others within a fraction of a second, never a hang.
+
+A rank that waits long (in the serial scheme, most of the other rank's step) sleeps in the
+kernel on a *doorbell*, a Unix datagram socket that the sender rings after posting each message,
+instead of sleeping a fixed interval between polls: it wakes the moment its data is there, without
+burning the core the other rank may need. Ranks on different hosts fall back to timed polls.
+
+Sends return at once (the request completes in later polls). That is only safe if a message can
+be taken while its sender computes: MPICH pipelines mid-sized messages (about 8 to 16 KiB, our
+interface data) through shared-memory cells that need the sender's progress, so a sender busy
+in a numba kernel stalled its receiver for the whole step (measured: 12 ms for an 8 KB message
+while the sender slept 10 ms; 0.07 ms when the receiver reads it directly). We therefore lower
+MPICH's threshold for direct cross-memory reads (CMA) to 4 KiB where the kernel allows them,
+before MPI starts; an explicit ``MPIR_CVAR_CH4_IPC_CMA_P2P_THRESHOLD`` in the environment wins.
 Collectives (gather, bcast, allgather) are built from the same polling point-to-point calls.
 """
 
 from __future__ import annotations
 
+import atexit
 import os
+import select
 import socket
 import time
 from typing import Any
@@ -23,6 +38,20 @@ from .coupling import Transport
 from .errors import RankLost
 
 DATA, COLL, ERR = 11, 12, 99
+CMA_THRESHOLD = "4096"  # bytes; below it MPICH sends eagerly (whole message in one cell)
+
+
+def _cma_allowed() -> bool:
+    """Cross-memory reads between sibling processes (Yama ptrace_scope 0, or no Yama)."""
+    try:
+        with open("/proc/sys/kernel/yama/ptrace_scope", encoding="ascii") as fh:
+            return fh.read().strip() == "0"
+    except OSError:
+        return True
+
+
+if _cma_allowed():
+    os.environ.setdefault("MPIR_CVAR_CH4_IPC_CMA_P2P_THRESHOLD", CMA_THRESHOLD)
 
 
 def mpi_world_size() -> int:
@@ -53,12 +82,14 @@ class MPITransport(Transport):
 
     Parameters
     ----------
-    poll : seconds between polls once a wait has lasted longer than ``spin``.
-    spin : seconds of busy polling before sleeping between polls (keeps latency low).
+    poll : seconds between polls where there is no doorbell (peer on another host) and while
+        flushing sends.
+    spin : seconds of busy polling at the start of a wait and after each ring, before sleeping
+        on the doorbell (covers the short waits without a wake-up).
     liveness_interval : seconds between checks that the peers' processes still exist.
     """
 
-    def __init__(self, poll: float = 2e-4, spin: float = 2e-3,
+    def __init__(self, poll: float = 2e-4, spin: float = 1e-3,
                  liveness_interval: float = 0.2) -> None:
         from mpi4py import MPI
 
@@ -68,9 +99,35 @@ class MPITransport(Transport):
         self.size = self.comm.Get_size()
         self.poll, self.spin, self.liveness_interval = poll, spin, liveness_interval
         self.labels: dict[int, str] = {}
+        self._pending: list[Any] = []  # requests of sends the receivers have not taken yet
         me = (socket.gethostname(), os.getpid())
+        self._bell = _open_doorbell(me[1])
         self.peers = self.comm.allgather(me)  # everyone is alive at start-up
         self._host = me[0]
+        atexit.register(self._flush_at_exit)
+
+    def _ring(self, dest: int) -> None:
+        """Wake ``dest`` if it sleeps on its doorbell (same host only; never blocks)."""
+        host, pid = self.peers[dest]
+        if self._bell is not None and host == self._host:
+            try:
+                self._bell.sendto(b"\x01", _doorbell_address(pid))
+            except OSError:  # its queue is full (it will wake anyway) or it is gone
+                pass
+
+    def _sleep(self, seconds: float) -> bool:
+        """Sleep until the doorbell rings or ``seconds`` pass; True if it rang."""
+        if self._bell is None:
+            time.sleep(min(seconds, self.poll))
+            return False
+        rang, _, _ = select.select([self._bell], [], [], seconds)
+        if rang:
+            try:
+                while self._bell.recv(64):
+                    pass
+            except BlockingIOError:
+                pass
+        return bool(rang)
 
     # -- naming -------------------------------------------------------------------------------
     def describe(self, rank: int) -> str:
@@ -91,28 +148,59 @@ class MPITransport(Transport):
                 raise RankLost(f"{self.describe(r)} died (process {pid} is gone, killed or "
                                "crashed without a message)")
 
-    def _wait(self, ready: Any, peer: int) -> None:
+    def _progress(self) -> None:
+        """Drop the sends that have completed (each Test also drives MPI's progress)."""
+        if self._pending:
+            self._pending = [q for q in self._pending if not q.Test()]
+
+    def _wait(self, ready: Any, peer: int | None, bell: bool = True) -> None:
+        """Poll ``ready()`` until true, watching for failures.
+
+        Busy-polls for ``spin`` seconds (at the start and after each ring), then sleeps on the
+        doorbell (``bell``: the awaited message rings it) or for ``poll`` seconds.
+        """
         start = time.monotonic()
         last_check = start
+        awake_until = start + self.spin
         while not ready():
+            self._progress()
             now = time.monotonic()
             if now - last_check >= self.liveness_interval:
                 self._watch(peer)
                 last_check = now
             elif self.comm.Iprobe(source=self.MPI.ANY_SOURCE, tag=ERR):
                 self._watch(peer)
-            if now - start > self.spin:
-                time.sleep(self.poll)
+            if now > awake_until:
+                if bell:
+                    if self._sleep(max(self.liveness_interval - (now - last_check), 1e-4)):
+                        awake_until = time.monotonic() + self.spin
+                else:
+                    time.sleep(self.poll)
 
     # -- point to point -----------------------------------------------------------------------
     def send(self, obj: Any, dest: int, tag: int = DATA) -> None:
-        req = self.comm.isend(obj, dest=dest, tag=tag)
-        self._wait(lambda: req.Test(), dest)
-        req.wait()
+        """Post ``obj`` for ``dest`` (pickled now), ring its doorbell and return."""
+        self._progress()
+        self._pending.append(self.comm.isend(obj, dest=dest, tag=tag))
+        self._ring(dest)
 
     def recv(self, source: int, tag: int = DATA) -> Any:
         self._wait(lambda: self.comm.Iprobe(source=source, tag=tag), source)
         return self.comm.recv(source=source, tag=tag)
+
+    def flush(self, timeout: float = 10.0) -> None:
+        """Wait until the receivers have taken every send (or a peer fails, or ``timeout``)."""
+        deadline = time.monotonic() + timeout
+        while self._pending and time.monotonic() < deadline:
+            self._progress()
+            self._watch(None)
+            time.sleep(self.poll)
+
+    def _flush_at_exit(self) -> None:
+        try:
+            self.flush()
+        except RankLost:
+            pass  # the peer is gone: nothing left to deliver
 
     # -- collectives from point to point ------------------------------------------------------
     def gather(self, obj: Any, root: int = 0) -> list[Any] | None:
@@ -134,6 +222,7 @@ class MPITransport(Transport):
 
     def barrier(self) -> None:
         self.allgather(None)
+        self.flush()
 
     # -- failure ------------------------------------------------------------------------------
     def report_failure(self, message: str, wait: float = 2.0) -> None:
@@ -144,7 +233,23 @@ class MPITransport(Transport):
                 host, pid = self.peers[r]
                 if host != self._host or _alive(pid):
                     reqs.append(self.comm.isend(message, dest=r, tag=ERR))
+                    self._ring(r)
         deadline = time.monotonic() + wait
         while reqs and time.monotonic() < deadline:
             reqs = [q for q in reqs if not q.Test()]
             time.sleep(0.005)
+
+
+def _doorbell_address(pid: int) -> str:
+    return f"\0cosim-doorbell-{pid}"  # Linux abstract namespace: no file to clean up
+
+
+def _open_doorbell(pid: int) -> socket.socket | None:
+    """This process's doorbell, or None where abstract Unix sockets are not available."""
+    try:
+        sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        sock.bind(_doorbell_address(pid))
+        sock.setblocking(False)
+        return sock
+    except (OSError, AttributeError):
+        return None
