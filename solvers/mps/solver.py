@@ -732,23 +732,27 @@ class MPSSolver(Solver):
 
     def get_interface(self, name: str) -> Interface:
         self._boundary(name)
+        return self._matching_interface()
+
+    def _matching_interface(self) -> Interface:
         idx = self.match_idx
         pts = self.pos[idx].copy()
         nrm = np.tile([0.0, -1.0], (idx.size, 1))
         p = self.p[idx].copy()
-        ms = self.settings.matching
+        s, ms = self.settings, self.settings.matching
+        radius = ms.radius * s.dp
+        # only the fluid within reach of the row enters the averages
+        near = (self.kind == K.FLUID)
+        if idx.size:
+            near &= self.pos[:, 1] <= pts[:, 1].max() + radius
         if ms.pressure in ("fluid", "fit"):
-            s = self.settings
-            fl = self.kind == K.FLUID
-            q = fluid_head(pts, self.pos[fl], self.p[fl], s.rho, s.g, ms.radius * s.dp,
+            q = fluid_head(pts, self.pos[near], self.p[near], s.rho, s.g, radius,
                            p / s.rho + s.g * pts[:, 1], fit=ms.pressure == "fit")
             p = s.rho * (q - s.g * pts[:, 1])
         # kinetic head |u|^2/2 of the fluid near each matching particle (the Bernoulli term
         # the seed paper drops; a case adds it with combine ... ke = 1.0)
-        s = self.settings
-        fl = self.kind == K.FLUID
-        ke = fluid_head(pts, self.pos[fl], 0.5 * np.sum(self.vel[fl] ** 2, axis=1), 1.0, 0.0,
-                        ms.radius * s.dp, np.zeros(idx.size))
+        ke = fluid_head(pts, self.pos[near], 0.5 * np.sum(self.vel[near] ** 2, axis=1), 1.0,
+                        0.0, radius, np.zeros(idx.size))
         return Interface(points=pts, normals=nrm,
                          fields={"p": p, "z": pts[:, 1].copy(), "x": pts[:, 0].copy(),
                                  "ke": ke}, time=self.time)
