@@ -52,10 +52,26 @@ class MatchingSettings:
         "matching particle (linear extrapolation); 'wall': the matching particles' own PPE "
         "pressure")
     radius: float = param(3.1, doc="radius of the fluid average, in dp", gt=1, le=6)
+    head_slope: Literal["acceleration", "none"] = param(
+        "acceleration", doc="'acceleration': each fluid particle's head is carried down to "
+        "the row with the vertical gradient dq/dz = -a of the linear momentum equation, a the "
+        "row's vertical acceleration (the fluid next to a wall accelerates with it): q_i = "
+        "mean of q_j + a_i (z_j - z_i); 'none': q_j as it is (the hydrostatic extrapolation "
+        "of P alone: the head of the fluid ~1.7 dp above the row, +13-20 % for the 1.5 m wave "
+        "at dp = 20 mm). Only with pressure = 'fluid'")
+    sample: Literal["mean", "end"] = param(
+        "mean", doc="'mean': p and ke averaged over the sub-steps of each advance (the "
+        "coupling step); 'end': their values after the last sub-step. The row's velocity is "
+        "held over a coupling step and changes at its start, so the fluid's response to the "
+        "row's acceleration (its added-mass pressure) is an impulse in the first sub-step, "
+        "which the end value misses: the layer driven by the exact u_z of a 1.5 m standing "
+        "wave gave the head at the row 1.61x the exact one with 'end', 4 sub-steps per "
+        "step (cases/wave_channel/README.md, session 3)")
 
 
 def fluid_head(points: np.ndarray, fluid_pos: np.ndarray, fluid_p: np.ndarray, rho: float,
-               g: float, radius: float, fallback: np.ndarray, fit: bool = False) -> np.ndarray:
+               g: float, radius: float, fallback: np.ndarray, fit: bool = False,
+               slope: np.ndarray | None = None) -> np.ndarray:
     """Kernel-weighted mean ``q_i`` of ``p_j/rho + g z_j`` over the fluid particles j within
     ``radius`` of each point i (weight ``radius/r - 1``); ``fallback[i]`` where none is near.
 
@@ -66,6 +82,9 @@ def fluid_head(points: np.ndarray, fluid_pos: np.ndarray, fluid_p: np.ndarray, r
     fallback : (n,) value of q where no fluid particle lies within the radius.
     fit : evaluate the weighted least-squares plane q = a + b dx + c dz at the point (``a``)
         instead of the weighted mean (where the 3x3 normal equations are well conditioned).
+    slope : (n,) a known vertical gradient dq/dz at each point: the mean is then of
+        ``q_j - slope_i (z_j - z_i)`` (the head carried down to the point along it); not with
+        ``fit``.
     """
     n = points.shape[0]
     if fluid_pos.shape[0] == 0 or n == 0:
@@ -75,7 +94,10 @@ def fluid_head(points: np.ndarray, fluid_pos: np.ndarray, fluid_p: np.ndarray, r
                                                   output_type="coo_matrix")
     r = np.maximum(dist.data, 1e-12 * radius)
     w = radius / r - 1.0
-    num = np.bincount(dist.row, weights=w * q[dist.col], minlength=n)
+    qj = q[dist.col]
+    if slope is not None and not fit:
+        qj = qj - slope[dist.row] * (fluid_pos[dist.col, 1] - points[dist.row, 1])
+    num = np.bincount(dist.row, weights=w * qj, minlength=n)
     den = np.bincount(dist.row, weights=w, minlength=n)
     out = np.array(fallback, dtype=float)
     ok = den > 0

@@ -333,6 +333,11 @@ class MPSSolver(Solver):
             self.match_member_col = np.array([col_of[int(c)] for c in self.column[grp]],
                                              dtype=np.int64)
             self.match_dz = np.zeros(self.match_idx.size)   # displacement of each column
+            # the row's velocity in the last sub-step, and the head averaged over the
+            # sub-steps of the last advance (matching.sample = 'mean'): (time, q, ke)
+            self.match_uz_prev = np.zeros(self.match_idx.size)
+            self.match_az = np.zeros(self.match_idx.size)
+            self.match_mean = None
         # domain box for the "left the domain" check and the cell grid
         margin = 6 * dp
         ztop = t.water_level + t.wall_height
@@ -465,6 +470,10 @@ class MPSSolver(Solver):
         if self.match_idx.size == 0:
             return
         self.match_dz += dt * self.match_uz
+        # the row's vertical acceleration over this sub-step (its velocity is held over a
+        # coupling step: the whole change falls in the step's first sub-step)
+        self.match_az = (self.match_uz - self.match_uz_prev) / dt
+        self.match_uz_prev = self.match_uz.copy()
         mem = self.match_members
         self.pos[mem, 1] = self.ref[mem, 1] + self.match_dz[self.match_member_col]
         self.vel[mem, 0] = 0.0
@@ -513,13 +522,22 @@ class MPSSolver(Solver):
             raise ValueError(f"dt must be > 0, got {dt}")
         saved = self.save_state()
         t_end = self.time + dt
+        mean = (self.match_idx.size > 0 and self.settings.matching.sample == "mean")
+        acc_q = acc_ke = 0.0
         try:
             while self.time < t_end - 1e-12 * max(1.0, abs(t_end)):
                 h = min(self.max_stable_dt(), t_end - self.time)
                 self._step(h)
+                if mean:   # the row's head averaged over the sub-steps (matching.sample)
+                    q, ke = self._matching_head()
+                    acc_q = acc_q + h * q
+                    acc_ke = acc_ke + h * ke
         except SolverDiverged:
             self.restore_state(saved)   # keep the last good state for the runner to write
             raise
+        if mean:
+            span = self.time - saved["time"]
+            self.match_mean = (self.time, acc_q / span, acc_ke / span)
 
     def _tick(self, key: str, t0: float) -> float:
         """Add the wall time since t0 to stage ``key`` (``timings``), and the process CPU
@@ -735,23 +753,36 @@ class MPSSolver(Solver):
         idx = self.match_idx
         pts = self.pos[idx].copy()
         nrm = np.tile([0.0, -1.0], (idx.size, 1))
-        p = self.p[idx].copy()
-        ms = self.settings.matching
-        if ms.pressure in ("fluid", "fit"):
-            s = self.settings
-            fl = self.kind == K.FLUID
-            q = fluid_head(pts, self.pos[fl], self.p[fl], s.rho, s.g, ms.radius * s.dp,
-                           p / s.rho + s.g * pts[:, 1], fit=ms.pressure == "fit")
-            p = s.rho * (q - s.g * pts[:, 1])
-        # kinetic head |u|^2/2 of the fluid near each matching particle (the Bernoulli term
-        # the seed paper drops; a case adds it with combine ... ke = 1.0)
-        s = self.settings
-        fl = self.kind == K.FLUID
-        ke = fluid_head(pts, self.pos[fl], 0.5 * np.sum(self.vel[fl] ** 2, axis=1), 1.0, 0.0,
-                        ms.radius * s.dp, np.zeros(idx.size))
+        mm = self.match_mean
+        if mm is not None and abs(mm[0] - self.time) <= 1e-12 * max(1.0, abs(self.time)):
+            q, ke = mm[1].copy(), mm[2].copy()
+        else:
+            q, ke = self._matching_head()
+        # reported as a pressure: the coupling's P/rho + g z (with the row's z) gives q back
+        p = self.settings.rho * (q - self.settings.g * pts[:, 1])
         return Interface(points=pts, normals=nrm,
                          fields={"p": p, "z": pts[:, 1].copy(), "x": pts[:, 0].copy(),
                                  "ke": ke}, time=self.time)
+
+    def _matching_head(self) -> tuple[np.ndarray, np.ndarray]:
+        """The head q = P/rho + g z at the matching particles (m^2/s^2; matching.pressure)
+        and the kinetic head ke = |u|^2/2 of the fluid near each, at the current state."""
+        s = self.settings
+        ms = s.matching
+        pts = self.pos[self.match_idx]
+        q = self.p[self.match_idx] / s.rho + s.g * pts[:, 1]
+        # only the fluid within reach of the row enters the averages
+        fl = np.nonzero((self.kind == K.FLUID)
+                        & (self.pos[:, 1] < pts[:, 1].max() + ms.radius * s.dp))[0]
+        if ms.pressure in ("fluid", "fit"):
+            slope = -self.match_az if ms.head_slope == "acceleration" else None
+            q = fluid_head(pts, self.pos[fl], self.p[fl], s.rho, s.g, ms.radius * s.dp, q,
+                           fit=ms.pressure == "fit", slope=slope)
+        # kinetic head |u|^2/2 of the fluid near each matching particle (the Bernoulli term
+        # the seed paper drops; a case adds it with combine ... ke = 1.0)
+        ke = fluid_head(pts, self.pos[fl], 0.5 * np.sum(self.vel[fl] ** 2, axis=1), 1.0, 0.0,
+                        ms.radius * s.dp, np.zeros(pts.shape[0]))
+        return q, ke
 
     def set_interface(self, name: str, interface: Interface) -> None:
         self._boundary(name)
@@ -778,6 +809,12 @@ class MPSSolver(Solver):
             st["match_uz"] = self.match_uz.copy()
             st["match_ux"] = self.match_ux.copy()
             st["match_dz"] = self.match_dz.copy()
+            st["match_uz_prev"] = self.match_uz_prev.copy()
+            st["match_az"] = self.match_az.copy()
+            if self.match_mean is not None:
+                st["match_mean_t"] = float(self.match_mean[0])
+                st["match_mean_q"] = self.match_mean[1].copy()
+                st["match_mean_ke"] = self.match_mean[2].copy()
         return st
 
     def restore_state(self, state) -> None:
@@ -791,6 +828,13 @@ class MPSSolver(Solver):
             self.match_uz = np.array(state["match_uz"]).copy()
             self.match_ux = np.array(state["match_ux"]).copy()
             self.match_dz = np.array(state["match_dz"]).copy()
+            self.match_uz_prev = np.array(state.get("match_uz_prev", self.match_uz)).copy()
+            self.match_az = np.array(state.get("match_az", 0.0 * self.match_uz)).copy()
+            self.match_mean = None
+            if "match_mean_t" in state:
+                self.match_mean = (float(state["match_mean_t"]),
+                                   np.array(state["match_mean_q"]).copy(),
+                                   np.array(state["match_mean_ke"]).copy())
         # the same neighbour list (built from the same positions) and the same preconditioner
         cur = self.pos
         self.pos = np.array(state["nl_pos"]).copy()

@@ -72,3 +72,51 @@ def test_matching_interface_kinetic_head_of_a_uniform_stream():
     np.testing.assert_array_equal(m.get_interface("matching")["ke"], 0.0)
     m.vel[m.kind == K.FLUID] = (0.3, -0.1)
     np.testing.assert_allclose(m.get_interface("matching")["ke"], 0.05, rtol=1e-12)
+
+
+def test_head_carried_down_with_a_known_slope_is_exact_for_a_head_linear_in_z():
+    """``slope`` (the row's -acceleration, matching.head_slope = 'acceleration') carries each
+    fluid particle's head down to the row: exact for q = c0 + cz (z + 0.15) with slope cz,
+    where the plain mean sits ~1.5 dp up the gradient."""
+    rng = np.random.default_rng(7)
+    dp = 0.02
+    fluid = np.column_stack([rng.uniform(0, 1, 600), rng.uniform(-0.14, 0.0, 600)])
+    c0, cz = 0.2, 1.5
+    p = RHO * (c0 + cz * (fluid[:, 1] + 0.15) - G * fluid[:, 1])
+    row = np.column_stack([np.linspace(0.1, 0.9, 9), np.full(9, -0.15)])
+    nan = np.full(9, np.nan)
+    carried = fluid_head(row, fluid, p, RHO, G, 3.1 * dp, nan, slope=np.full(9, cz))
+    np.testing.assert_allclose(carried, c0, rtol=0, atol=1e-12)
+    wrong = fluid_head(row, fluid, p, RHO, G, 3.1 * dp, nan, slope=np.full(9, -cz))
+    assert np.all(wrong - c0 > cz * dp)                # a flipped sign doubles the bias
+
+
+def test_matching_head_is_the_mean_over_the_sub_steps_of_an_advance():
+    """matching.sample = 'mean': the reported head is the time mean over the advance's
+    sub-steps (weights = their lengths), 'end' the last sub-step's; checked against the
+    heads recorded sub-step by sub-step with the row pushed up at the start of the step."""
+    base = {"dp": 0.02, "dt_max": 0.001, "tank": {"length": 0.4, "depth": 0.15,
+                                                   "bottom": "matching"}}
+    out = {}
+    for sample in ("mean", "end"):
+        s = build_settings(MPSSolver.Settings, dict(base, matching={"sample": sample}))
+        m = MPSSolver(s)
+        m.initialize(0.0)
+        m.match_uz = np.full(m.match_idx.size, 0.05)
+        heads, steps = [], []
+        step = m._step
+
+        def spy(h, m=m, step=step, heads=heads, steps=steps):
+            step(h)
+            heads.append(m._matching_head()[0])
+            steps.append(h)
+        m._step = spy
+        m.advance(0.004)
+        itf = m.get_interface("matching")
+        out[sample] = itf["p"] / RHO + G * itf["z"]
+        w = np.array(steps)[:, None]
+        expect = (w * np.array(heads)).sum(0) / w.sum() if sample == "mean" else heads[-1]
+        np.testing.assert_allclose(out[sample], expect, rtol=1e-12, atol=1e-12)
+        assert len(steps) == 4
+    # the impulse of the row's start is in the first sub-step: the mean differs from the end
+    assert np.abs(out["mean"] - out["end"]).mean() > 1e-3
