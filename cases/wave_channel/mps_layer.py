@@ -9,7 +9,8 @@ water depth h, matching line z = -d:
 The MPS layer of demo_mps.toml's settings (depth d above its matching row, the tank shortened to
 L, no wavemaker, no damping) starts from the exact state at t = 0 (flat surface, hydrostatic
 pressure, the exact velocity at every fluid particle) and its matching row is moved with the
-exact u_z(x, -d, t) (at the middle of each coupling step dt), no BEM in the loop. Recorded per
+exact u_z(x, -d, t) (its value at the start of each coupling step dt, as the hybrid's
+explicit exchange hands it over), no BEM in the loop. Recorded per
 coupling step: the surface elevation per particle column, and the head at the row as the
 exchange computes it (``get_interface``: q = P/rho + g z and the kinetic head ke). Each is
 projected on cos(k x) and fitted by ``A sin(omega t) + B cos(omega t) + C`` over [t_fit, t_end];
@@ -78,7 +79,7 @@ def column_elevation(mps, xc: np.ndarray) -> np.ndarray:
 
 def run(length: float, t_end: float = 3.0, a: float = 0.015, dp: float | None = None,
         row_ux: bool = False, overrides: dict | None = None, verbose: bool = True,
-        full_depth: bool = False, dt: float | None = None):
+        full_depth: bool = False, dt: float | None = None, dummy_acc: bool = False):
     """Drive the layer; returns a dict of time series (mode amplitudes) and the exact ones."""
     from solvers.mps import _kernels as K
 
@@ -102,6 +103,20 @@ def run(length: float, t_end: float = 3.0, a: float = 0.015, dp: float | None = 
             move(dt_)
             mps.vel[mps.match_members, 0] = mps.match_ux[mps.match_member_col]
         mps._move_matching = move_with_ux
+    if dummy_acc and not full_depth:   # experiment: dummies under the row get rho (g + a)
+        dpress = mps._dummy_pressure
+        sel = np.isin(mps.dummy_idx, mps.match_members)
+        di = mps.dummy_idx[sel]
+        col = np.zeros(mps.pos.shape[0], dtype=np.int64)
+        col[mps.match_members] = mps.match_member_col
+        dcol = col[di]
+        wi = mps.dummy_parent[sel]
+
+        def dummy_with_acc(mps=mps, dpress=dpress):
+            dpress()
+            mps.p[di] = np.maximum(mps.p[di] + mps.settings.rho * mps.match_az[dcol]
+                                   * (mps.pos[wi, 1] - mps.pos[di, 1]), 0.0)
+        mps._dummy_pressure = dummy_with_acc
     L = mps.length
     fl = mps.kind == K.FLUID
     x, z = mps.pos[fl, 0], mps.pos[fl, 1]
@@ -116,6 +131,7 @@ def run(length: float, t_end: float = 3.0, a: float = 0.015, dp: float | None = 
     ux_row = -(g * a * k / om) * C(-d) * np.sin(k * xr)
     if not full_depth:   # the row moves with the exact velocity from t = 0
         mps.match_uz_prev = uz_row.copy()
+        mps.match_uz_last = uz_row * np.cos(om * dt)   # as if driven before t = 0
     steps = int(round(t_end / dt))
     out = {k_: np.zeros(steps) for k_ in ("t", "eta", "q", "ke", "zrow")}
     # per initial particle layer (label: lattice row above the matching row, 1 = lowest): the
@@ -130,7 +146,7 @@ def run(length: float, t_end: float = 3.0, a: float = 0.015, dp: float | None = 
         out[key] = np.zeros((steps, n_lay))
     tic = time.perf_counter()
     for n in range(steps):
-        tm = (n + 0.5) * dt
+        tm = n * dt   # as in the hybrid: the u_z of the step's start (matching.row_velocity)
         mps.match_uz = uz_row * np.cos(om * tm)
         mps.match_ux = ux_row * np.cos(om * tm)
         mps.advance(dt)
@@ -149,6 +165,16 @@ def run(length: float, t_end: float = 3.0, a: float = 0.015, dp: float | None = 
         out["q"][n] = w_row @ q
         out["ke"][n] = w_row @ itf["ke"]
         out["zrow"][n] = w_row @ (itf["z"] + d)
+        if not full_depth:   # the row's estimator applied to the exact head at the particles
+            from solvers.mps.matching import fluid_head
+            flm = mps.kind == K.FLUID
+            pf = mps.pos[flm]
+            qx = g * a * C(pf[:, 1]) * np.cos(k * pf[:, 0]) * np.sin(om * mps.time)
+            prow = mps.pos[mps.match_idx]
+            slope = (g * a * k) * S(-d) * np.cos(k * prow[:, 0]) * np.sin(om * mps.time)
+            out.setdefault("q_est", np.zeros(steps))[n] = w_row @ fluid_head(
+                prow, pf, s.rho * (qx - g * pf[:, 1]), s.rho, g, s.matching.radius * s.dp,
+                np.zeros(prow.shape[0]), slope=slope)
         xf, zf = mps.pos[:nf, 0], mps.pos[:nf, 1]
         qf = mps.p[:nf] / s.rho + g * zf
         qe = g * a * C(zf) * np.cos(k * xf) * np.sin(om * mps.time)
@@ -175,20 +201,30 @@ def run(length: float, t_end: float = 3.0, a: float = 0.015, dp: float | None = 
     return out
 
 
-def fit(t: np.ndarray, y: np.ndarray, om: float, t0: float):
-    """(amplitude of sin(om t) + phase-shifted part, phase deg vs sin(om t)) of y over t >= t0."""
+def _fit(t: np.ndarray, y: np.ndarray, om: float, t0: float, om_free: float | None = None):
+    """(amplitude of sin(om t) + phase-shifted part, phase deg vs sin(om t)) of y over t >= t0;
+    with ``om_free`` a free oscillation at that frequency is fitted alongside and left out."""
     s = t >= t0
-    B = np.column_stack([np.sin(om * t[s]), np.cos(om * t[s]), np.ones(s.sum())])
+    cols = [np.sin(om * t[s]), np.cos(om * t[s]), np.ones(s.sum())]
+    if om_free is not None:
+        cols += [np.sin(om_free * t[s]), np.cos(om_free * t[s])]
+    B = np.column_stack(cols)
     c, *_ = np.linalg.lstsq(B, y[s], rcond=None)
     return float(np.hypot(c[0], c[1])), float(np.degrees(np.arctan2(c[1], c[0])))
 
 
 def report(r: dict, t0: float = 0.25) -> dict:
     om, a = r["omega"], r["a"]
+    # the layer's own free mode (sloshing over the row at rest), which the MPS's errors excite
+    om_l = float(np.sqrt(r["g"] * r["k"] * np.tanh(r["k"] * r["d"])))
+    fit = lambda t, y, om, t0: _fit(t, y, om, t0, om_l)   # noqa: E731
     res = {}
     for name, ref in (("eta", a), ("q", r["q_exact"]), ("zrow", r["zrow_exact"])):
         amp, ph = fit(r["t"], r[name], om, t0)
         res[name] = (amp / ref, ph)
+    if "q_est" in r:
+        amp, ph = fit(r["t"], r["q_est"], om, t0)
+        res["q_est"] = (amp / r["q_exact"], ph)
     amp, ph = fit(r["t"], r["q"] + r["ke"], om, t0)
     res["q+ke"] = (amp / r["q_exact"], ph)
     for j in range(r["q_layer"].shape[1]):
@@ -241,6 +277,8 @@ def main(argv=None) -> int:
                     "u_x as their velocity (their positions still move vertically only)")
     ap.add_argument("--dt", type=float, default=None, help="coupling step (default: the "
                     "case's); the row's u_z is held over it, as in the hybrid")
+    ap.add_argument("--dummy-acc", action="store_true", help="experiment: the dummies "
+                    "under the row take p_row + rho (g + a_row) (z_row - z_dummy)")
     ap.add_argument("--full-depth", action="store_true", help="the same wave in MPS over "
                     "the full depth h on a fixed bottom (no row): the MPS's own head profile")
     ap.add_argument("--set", nargs="*", default=[], help="MPS settings overrides key=value")
@@ -251,7 +289,7 @@ def main(argv=None) -> int:
         ov[key] = tomllib.loads(f"v = {val}")["v"]
     for L in args.length:
         r = run(L, args.t_end, args.amplitude, args.dp, args.row_ux, ov,
-                full_depth=args.full_depth, dt=args.dt)
+                full_depth=args.full_depth, dt=args.dt, dummy_acc=args.dummy_acc)
         res = report(r, args.t_fit)
         print(f"L = wavelength {L} m, k = {r['k']:.4f}/m, omega = {r['omega']:.4f}/s, "
               f"dp = {r['dp']}, a = {r['a']} m, fit over t >= {args.t_fit} s, "

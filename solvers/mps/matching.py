@@ -59,6 +59,12 @@ class MatchingSettings:
         "mean of q_j + a_i (z_j - z_i); 'none': q_j as it is (the hydrostatic extrapolation "
         "of P alone: the head of the fluid ~1.7 dp above the row, +13-20 % for the 1.5 m wave "
         "at dp = 20 mm). Only with pressure = 'fluid'")
+    row_velocity: Literal["hold", "ramp", "extrapolate"] = param(
+        "hold", doc="the row's velocity over a coupling step from the u_z handed to it: "
+        "'hold' that value over the whole step (its change falls in the first sub-step, an "
+        "impulse); 'ramp' linear in time from the previous step's value to it (no impulse, "
+        "one step late); 'extrapolate' linear from it with the slope of the last two values "
+        "(no impulse, no delay)")
     sample: Literal["mean", "end"] = param(
         "mean", doc="'mean': p and ke averaged over the sub-steps of each advance (the "
         "coupling step); 'end': their values after the last sub-step. The row's velocity is "

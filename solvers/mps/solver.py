@@ -337,6 +337,9 @@ class MPSSolver(Solver):
             # sub-steps of the last advance (matching.sample = 'mean'): (time, q, ke)
             self.match_uz_prev = np.zeros(self.match_idx.size)
             self.match_az = np.zeros(self.match_idx.size)
+            # the u_z of the previous coupling step, and the row's velocity in this sub-step
+            self.match_uz_last = np.zeros(self.match_idx.size)
+            self.match_uz_step = None
             self.match_mean = None
         # domain box for the "left the domain" check and the cell grid
         margin = 6 * dp
@@ -469,20 +472,21 @@ class MPSSolver(Solver):
         dt u_z; the end walls follow the end columns."""
         if self.match_idx.size == 0:
             return
-        self.match_dz += dt * self.match_uz
-        # the row's vertical acceleration over this sub-step (its velocity is held over a
-        # coupling step: the whole change falls in the step's first sub-step)
-        self.match_az = (self.match_uz - self.match_uz_prev) / dt
-        self.match_uz_prev = self.match_uz.copy()
+        uz = self.match_uz if self.match_uz_step is None else self.match_uz_step
+        self.match_dz += dt * uz
+        # the row's vertical acceleration over this sub-step (with row_velocity = 'hold' the
+        # whole change of a coupling step falls in its first sub-step)
+        self.match_az = (uz - self.match_uz_prev) / dt
+        self.match_uz_prev = uz.copy()
         mem = self.match_members
         self.pos[mem, 1] = self.ref[mem, 1] + self.match_dz[self.match_member_col]
         self.vel[mem, 0] = 0.0
-        self.vel[mem, 1] = self.match_uz[self.match_member_col]
+        self.vel[mem, 1] = uz[self.match_member_col]
         for grp, k in ((GROUP_LEFT_END, 0), (GROUP_RIGHT_END, -1)):
             e = np.nonzero(self.group == grp)[0]
             self.pos[e, 1] = self.ref[e, 1] + self.match_dz[k]
             self.vel[e, 0] = 0.0
-            self.vel[e, 1] = self.match_uz[k]
+            self.vel[e, 1] = uz[k]
 
     def _tank_acceleration(self, t: float) -> float:
         sw = self.settings.sway
@@ -522,11 +526,19 @@ class MPSSolver(Solver):
             raise ValueError(f"dt must be > 0, got {dt}")
         saved = self.save_state()
         t_end = self.time + dt
-        mean = (self.match_idx.size > 0 and self.settings.matching.sample == "mean")
+        matching = self.match_idx.size > 0
+        mean = matching and self.settings.matching.sample == "mean"
         acc_q = acc_ke = 0.0
+        if matching:   # the row's velocity over this coupling step (matching.row_velocity)
+            mode = self.settings.matching.row_velocity
+            u_new, u_old, t0 = self.match_uz.copy(), self.match_uz_last.copy(), self.time
+            base, slope = {"hold": (u_new, 0.0 * u_new), "ramp": (u_old, u_new - u_old),
+                           "extrapolate": (u_new, u_new - u_old)}[mode]
         try:
             while self.time < t_end - 1e-12 * max(1.0, abs(t_end)):
                 h = min(self.max_stable_dt(), t_end - self.time)
+                if matching:
+                    self.match_uz_step = base + slope * ((self.time + 0.5 * h - t0) / dt)
                 self._step(h)
                 if mean:   # the row's head averaged over the sub-steps (matching.sample)
                     q, ke = self._matching_head()
@@ -538,6 +550,8 @@ class MPSSolver(Solver):
         if mean:
             span = self.time - saved["time"]
             self.match_mean = (self.time, acc_q / span, acc_ke / span)
+        if matching:
+            self.match_uz_last = u_new
 
     def _tick(self, key: str, t0: float) -> float:
         """Add the wall time since t0 to stage ``key`` (``timings``), and the process CPU
@@ -811,6 +825,7 @@ class MPSSolver(Solver):
             st["match_dz"] = self.match_dz.copy()
             st["match_uz_prev"] = self.match_uz_prev.copy()
             st["match_az"] = self.match_az.copy()
+            st["match_uz_last"] = self.match_uz_last.copy()
             if self.match_mean is not None:
                 st["match_mean_t"] = float(self.match_mean[0])
                 st["match_mean_q"] = self.match_mean[1].copy()
@@ -830,6 +845,7 @@ class MPSSolver(Solver):
             self.match_dz = np.array(state["match_dz"]).copy()
             self.match_uz_prev = np.array(state.get("match_uz_prev", self.match_uz)).copy()
             self.match_az = np.array(state.get("match_az", 0.0 * self.match_uz)).copy()
+            self.match_uz_last = np.array(state.get("match_uz_last", self.match_uz)).copy()
             self.match_mean = None
             if "match_mean_t" in state:
                 self.match_mean = (float(state["match_mean_t"]),

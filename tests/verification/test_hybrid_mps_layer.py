@@ -1,0 +1,61 @@
+"""The MPS side of the hybrid alone, driven by the exact matching velocity (issue 6).
+
+The MPS layer of ``cases/wave_channel/demo_mps.toml`` (dp = 20 mm, depth d = 0.15 m above its
+matching row; tank shortened to L = 1.5 m, no wavemaker, no damping) is started from the exact
+state of a linear standing wave of wavelength L in water of depth h = 0.5 m (amplitude 15 mm)
+and its row is moved with the exact u_z(x, -d, t), no BEM in the loop
+(``cases/wave_channel/mps_layer.py``). Compared over t = 0.25-2 s with the exact linear values,
+by a least-squares fit at the wave's frequency of the projections on cos(k x):
+
+* the surface elevation: measured amplitude ratio 0.98-1.01, phase +1…+5 deg;
+* the head q = P/rho + g z + |u|^2/2 at the row as the exchange receives it
+  (``get_interface``): ratio 1.10-1.17, phase +9…+10 deg with the row's head averaged over
+  the coupling step's sub-steps and carried down to the row with its acceleration
+  (matching.sample = 'mean', head_slope = 'acceleration', the defaults); 1.61, +7 deg with the
+  end-of-step head (sample = 'end'), the session-2 exchange, whose coupled wave lagged ~50 deg
+  per metre. The remaining ~+10-17 % is the MPS's own (the same estimator applied to the exact
+  field gives 1.002; it moves with the density term of the PPE source: gamma_mixed = 0 gives
+  0.91, 0.1 gives 1.36; dt_max 0.5 ms 1.07).
+
+Bounds: surface within 10 % and 12 deg (the MPS over the full depth at this dp gives 1.00
+for the same wave); head within [0.85, 1.3] and 20 deg — loose enough for the MPS's
+density-term error above, tight enough that the end-of-step head (1.61) fails, which the
+second test checks. Each run ~10 s.
+"""
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "cases" / "wave_channel"))
+import mps_layer  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def response():
+    r = mps_layer.run(1.5, 2.0, a=0.015, verbose=False)
+    return mps_layer.report(r, 0.25)
+
+
+def test_layer_surface_follows_the_exact_wave(response):
+    amp, ph = response["eta"]
+    assert abs(amp - 1.0) < 0.10, f"surface amplitude ratio {amp:.3f}"
+    assert abs(ph) < 12.0, f"surface phase {ph:+.1f} deg"
+
+
+def test_head_at_the_row_is_the_exact_one_within_the_mps_error(response):
+    amp, ph = response["q+ke"]
+    assert 0.85 < amp < 1.3, f"head amplitude ratio {amp:.3f}"
+    assert abs(ph) < 20.0, f"head phase {ph:+.1f} deg"
+    # the row moves with the exact velocity (the drive itself)
+    assert abs(response["zrow"][0] - 1.0) < 0.01
+
+
+def test_end_of_step_head_misses_the_rows_added_mass():
+    """Negative control: the head after the last sub-step (sample = 'end', head_slope =
+    'none') is ~1.6x the exact one; the test above would fail with it."""
+    r = mps_layer.run(1.5, 2.0, a=0.015, verbose=False,
+                      overrides={"matching": {"sample": "end", "head_slope": "none"}})
+    amp, _ = mps_layer.report(r, 0.25)["q+ke"]
+    assert amp > 1.4, f"end-of-step head ratio {amp:.3f}"
