@@ -75,9 +75,17 @@ class MatchingSettings:
         "step (cases/wave_channel/README.md, session 3)")
 
 
+@dataclass
+class _Pairs:
+    row: np.ndarray
+    col: np.ndarray
+    data: np.ndarray
+
+
 def fluid_head(points: np.ndarray, fluid_pos: np.ndarray, fluid_p: np.ndarray, rho: float,
                g: float, radius: float, fallback: np.ndarray, fit: bool = False,
-               slope: np.ndarray | None = None) -> np.ndarray:
+               slope: np.ndarray | None = None,
+               pairs: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Kernel-weighted mean ``q_i`` of ``p_j/rho + g z_j`` over the fluid particles j within
     ``radius`` of each point i (weight ``radius/r - 1``); ``fallback[i]`` where none is near.
 
@@ -91,13 +99,21 @@ def fluid_head(points: np.ndarray, fluid_pos: np.ndarray, fluid_p: np.ndarray, r
     slope : (n,) a known vertical gradient dq/dz at each point: the mean is then of
         ``q_j - slope_i (z_j - z_i)`` (the head carried down to the point along it); not with
         ``fit``.
+    pairs : (point index, fluid index) candidate pairs, a superset of those within ``radius``
+        (e.g. from the solver's Verlet list) instead of a k-d tree search.
     """
     n = points.shape[0]
     if fluid_pos.shape[0] == 0 or n == 0:
         return np.array(fallback, dtype=float)
     q = fluid_p / rho + g * fluid_pos[:, 1]
-    dist = cKDTree(points).sparse_distance_matrix(cKDTree(fluid_pos), radius,
-                                                  output_type="coo_matrix")
+    if pairs is None:
+        dist = cKDTree(points).sparse_distance_matrix(cKDTree(fluid_pos), radius,
+                                                      output_type="coo_matrix")
+    else:
+        pi, fj = pairs
+        rr = np.hypot(*(fluid_pos[fj] - points[pi]).T)
+        near = (rr < radius) & (rr > 0)
+        dist = _Pairs(pi[near], fj[near], rr[near])
     r = np.maximum(dist.data, 1e-12 * radius)
     w = radius / r - 1.0
     qj = q[dist.col]

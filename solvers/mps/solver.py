@@ -785,18 +785,42 @@ class MPSSolver(Solver):
         ms = s.matching
         pts = self.pos[self.match_idx]
         q = self.p[self.match_idx] / s.rho + s.g * pts[:, 1]
-        # only the fluid within reach of the row enters the averages
-        fl = np.nonzero((self.kind == K.FLUID)
-                        & (self.pos[:, 1] < pts[:, 1].max() + ms.radius * s.dp))[0]
+        radius = ms.radius * s.dp
+        if radius <= self.re_lap and self._nl is not None:
+            # the fluid neighbours of the row from the Verlet list (it holds every pair
+            # within re_lap); all particles passed, the pairs pick the fluid ones
+            pairs = self._matching_pairs()
+            fpos, fp, fv = self.pos, self.p, self.vel
+        else:
+            pairs = None
+            fl = np.nonzero((self.kind == K.FLUID)
+                            & (self.pos[:, 1] < pts[:, 1].max() + radius))[0]
+            fpos, fp, fv = self.pos[fl], self.p[fl], self.vel[fl]
         if ms.pressure in ("fluid", "fit"):
             slope = -self.match_az if ms.head_slope == "acceleration" else None
-            q = fluid_head(pts, self.pos[fl], self.p[fl], s.rho, s.g, ms.radius * s.dp, q,
-                           fit=ms.pressure == "fit", slope=slope)
+            q = fluid_head(pts, fpos, fp, s.rho, s.g, radius, q, fit=ms.pressure == "fit",
+                           slope=slope, pairs=pairs)
         # kinetic head |u|^2/2 of the fluid near each matching particle (the Bernoulli term
         # the seed paper drops; a case adds it with combine ... ke = 1.0)
-        ke = fluid_head(pts, self.pos[fl], 0.5 * np.sum(self.vel[fl] ** 2, axis=1), 1.0, 0.0,
-                        ms.radius * s.dp, np.zeros(pts.shape[0]))
+        ke = fluid_head(pts, fpos, 0.5 * np.sum(fv ** 2, axis=1), 1.0, 0.0, radius,
+                        np.zeros(pts.shape[0]), pairs=pairs)
         return q, ke
+
+    def _matching_pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """(row index, particle index) of the fluid particles in the Verlet list of each
+        matching particle; cached until the list is rebuilt."""
+        key = (getattr(self, "rebuilds", 0), id(self._nl))
+        if getattr(self, "_mpairs_key", None) != key:
+            ip, ix = self._nl
+            start, stop = ip[self.match_idx], ip[self.match_idx + 1]
+            cnt = (stop - start).astype(np.int64)
+            rows = np.repeat(np.arange(self.match_idx.size), cnt)
+            off = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            cols = np.asarray(ix)[np.repeat(start, cnt) + off].astype(np.int64)
+            keep = self.kind[cols] == K.FLUID
+            self._mpairs = (rows[keep], cols[keep])
+            self._mpairs_key = key
+        return self._mpairs
 
     def set_interface(self, name: str, interface: Interface) -> None:
         self._boundary(name)

@@ -120,3 +120,22 @@ def test_matching_head_is_the_mean_over_the_sub_steps_of_an_advance():
         assert len(steps) == 4
     # the impulse of the row's start is in the first sub-step: the mean differs from the end
     assert np.abs(out["mean"] - out["end"]).mean() > 1e-3
+
+
+def test_matching_head_from_the_verlet_list_equals_the_tree_search():
+    """The row's head and kinetic head from the solver's neighbour list (the fast path, every
+    sub-step with sample = 'mean') agree with the k-d tree search on a disturbed state."""
+    s = build_settings(MPSSolver.Settings, {
+        "dp": 0.02, "tank": {"length": 0.6, "depth": 0.15, "bottom": "matching"}})
+    m = MPSSolver(s)
+    m.initialize(0.0)
+    m.match_uz = 0.05 * np.cos(np.linspace(0.0, 6.0, m.match_idx.size))
+    for _ in range(20):
+        m._step(0.001)
+    q_fast, ke_fast = m._matching_head()
+    m._nl, nl = None, m._nl
+    q_tree, ke_tree = m._matching_head()
+    m._nl = nl
+    assert np.abs(q_fast).max() > 1e-3 and np.abs(ke_fast).max() > 1e-5
+    np.testing.assert_allclose(q_fast, q_tree, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ke_fast, ke_tree, rtol=0, atol=1e-14)
