@@ -13,7 +13,9 @@ velocity 0.03-0.09 m/s with the row held, solvers/mps/README.md "Known problems"
 the session-2 demo (restoring term c = 1 m/s^2 and the kinetic head in q, tapered filter
 0.8 m / 0.4 m): max |u_z| 0.048 m/s, row 0.95 dp, surface 0.66 dp, the 10 dp sharp cutoff
 0.150 m/s (former 'stabilised' MPS gradient); 0.034 m/s, 0.73 dp, 0.32 dp and 0.128 m/s with
-main's 'corrected' gradient; 0.033 m/s, 0.70 dp, 0.33 dp and 0.140 m/s with main at f8ee877.
+main's 'corrected' gradient; 0.033 m/s, 0.70 dp, 0.33 dp and 0.140 m/s with main at f8ee877;
+0.021 m/s, 0.54 dp, 0.35 dp and 0.117 m/s with the session-3 head (averaged over the coupling
+step's sub-steps, carried down with the row's acceleration: solvers/mps/matching.py).
 
 The figures are noise-driven and shift with any change of the MPS numerics, so the bounds
 are: u_z below 0.12 m/s and less than half the 10 dp-cutoff run's (or that run stops); the
