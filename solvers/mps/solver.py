@@ -333,6 +333,14 @@ class MPSSolver(Solver):
             self.match_member_col = np.array([col_of[int(c)] for c in self.column[grp]],
                                              dtype=np.int64)
             self.match_dz = np.zeros(self.match_idx.size)   # displacement of each column
+            # the row's velocity in the last sub-step, and the head averaged over the
+            # sub-steps of the last advance (matching.sample = 'mean'): (time, q, ke)
+            self.match_uz_prev = np.zeros(self.match_idx.size)
+            self.match_az = np.zeros(self.match_idx.size)
+            # the u_z of the previous coupling step, and the row's velocity in this sub-step
+            self.match_uz_last = np.zeros(self.match_idx.size)
+            self.match_uz_step = None
+            self.match_mean = None
         # domain box for the "left the domain" check and the cell grid
         margin = 6 * dp
         ztop = t.water_level + t.wall_height
@@ -464,16 +472,21 @@ class MPSSolver(Solver):
         dt u_z; the end walls follow the end columns."""
         if self.match_idx.size == 0:
             return
-        self.match_dz += dt * self.match_uz
+        uz = self.match_uz if self.match_uz_step is None else self.match_uz_step
+        self.match_dz += dt * uz
+        # the row's vertical acceleration over this sub-step (with row_velocity = 'hold' the
+        # whole change of a coupling step falls in its first sub-step)
+        self.match_az = (uz - self.match_uz_prev) / dt
+        self.match_uz_prev = uz.copy()
         mem = self.match_members
         self.pos[mem, 1] = self.ref[mem, 1] + self.match_dz[self.match_member_col]
         self.vel[mem, 0] = 0.0
-        self.vel[mem, 1] = self.match_uz[self.match_member_col]
+        self.vel[mem, 1] = uz[self.match_member_col]
         for grp, k in ((GROUP_LEFT_END, 0), (GROUP_RIGHT_END, -1)):
             e = np.nonzero(self.group == grp)[0]
             self.pos[e, 1] = self.ref[e, 1] + self.match_dz[k]
             self.vel[e, 0] = 0.0
-            self.vel[e, 1] = self.match_uz[k]
+            self.vel[e, 1] = uz[k]
 
     def _tank_acceleration(self, t: float) -> float:
         sw = self.settings.sway
@@ -513,13 +526,32 @@ class MPSSolver(Solver):
             raise ValueError(f"dt must be > 0, got {dt}")
         saved = self.save_state()
         t_end = self.time + dt
+        matching = self.match_idx.size > 0
+        mean = matching and self.settings.matching.sample == "mean"
+        acc_q = acc_ke = 0.0
+        if matching:   # the row's velocity over this coupling step (matching.row_velocity)
+            mode = self.settings.matching.row_velocity
+            u_new, u_old, t0 = self.match_uz.copy(), self.match_uz_last.copy(), self.time
+            base, slope = {"hold": (u_new, 0.0 * u_new), "ramp": (u_old, u_new - u_old),
+                           "extrapolate": (u_new, u_new - u_old)}[mode]
         try:
             while self.time < t_end - 1e-12 * max(1.0, abs(t_end)):
                 h = min(self.max_stable_dt(), t_end - self.time)
+                if matching:
+                    self.match_uz_step = base + slope * ((self.time + 0.5 * h - t0) / dt)
                 self._step(h)
+                if mean:   # the row's head averaged over the sub-steps (matching.sample)
+                    q, ke = self._matching_head()
+                    acc_q = acc_q + h * q
+                    acc_ke = acc_ke + h * ke
         except SolverDiverged:
             self.restore_state(saved)   # keep the last good state for the runner to write
             raise
+        if mean:
+            span = self.time - saved["time"]
+            self.match_mean = (self.time, acc_q / span, acc_ke / span)
+        if matching:
+            self.match_uz_last = u_new
 
     def _tick(self, key: str, t0: float) -> float:
         """Add the wall time since t0 to stage ``key`` (``timings``), and the process CPU
@@ -732,30 +764,63 @@ class MPSSolver(Solver):
 
     def get_interface(self, name: str) -> Interface:
         self._boundary(name)
-        return self._matching_interface()
-
-    def _matching_interface(self) -> Interface:
         idx = self.match_idx
         pts = self.pos[idx].copy()
         nrm = np.tile([0.0, -1.0], (idx.size, 1))
-        p = self.p[idx].copy()
-        s, ms = self.settings, self.settings.matching
-        radius = ms.radius * s.dp
-        # only the fluid within reach of the row enters the averages
-        near = (self.kind == K.FLUID)
-        if idx.size:
-            near &= self.pos[:, 1] <= pts[:, 1].max() + radius
-        if ms.pressure in ("fluid", "fit"):
-            q = fluid_head(pts, self.pos[near], self.p[near], s.rho, s.g, radius,
-                           p / s.rho + s.g * pts[:, 1], fit=ms.pressure == "fit")
-            p = s.rho * (q - s.g * pts[:, 1])
-        # kinetic head |u|^2/2 of the fluid near each matching particle (the Bernoulli term
-        # the seed paper drops; a case adds it with combine ... ke = 1.0)
-        ke = fluid_head(pts, self.pos[near], 0.5 * np.sum(self.vel[near] ** 2, axis=1), 1.0,
-                        0.0, radius, np.zeros(idx.size))
+        mm = self.match_mean
+        if mm is not None and abs(mm[0] - self.time) <= 1e-12 * max(1.0, abs(self.time)):
+            q, ke = mm[1].copy(), mm[2].copy()
+        else:
+            q, ke = self._matching_head()
+        # reported as a pressure: the coupling's P/rho + g z (with the row's z) gives q back
+        p = self.settings.rho * (q - self.settings.g * pts[:, 1])
         return Interface(points=pts, normals=nrm,
                          fields={"p": p, "z": pts[:, 1].copy(), "x": pts[:, 0].copy(),
                                  "ke": ke}, time=self.time)
+
+    def _matching_head(self) -> tuple[np.ndarray, np.ndarray]:
+        """The head q = P/rho + g z at the matching particles (m^2/s^2; matching.pressure)
+        and the kinetic head ke = |u|^2/2 of the fluid near each, at the current state."""
+        s = self.settings
+        ms = s.matching
+        pts = self.pos[self.match_idx]
+        q = self.p[self.match_idx] / s.rho + s.g * pts[:, 1]
+        radius = ms.radius * s.dp
+        if radius <= self.re_lap and self._nl is not None:
+            # the fluid neighbours of the row from the Verlet list (it holds every pair
+            # within re_lap); all particles passed, the pairs pick the fluid ones
+            pairs = self._matching_pairs()
+            fpos, fp, fv = self.pos, self.p, self.vel
+        else:
+            pairs = None
+            fl = np.nonzero((self.kind == K.FLUID)
+                            & (self.pos[:, 1] < pts[:, 1].max() + radius))[0]
+            fpos, fp, fv = self.pos[fl], self.p[fl], self.vel[fl]
+        if ms.pressure in ("fluid", "fit"):
+            slope = -self.match_az if ms.head_slope == "acceleration" else None
+            q = fluid_head(pts, fpos, fp, s.rho, s.g, radius, q, fit=ms.pressure == "fit",
+                           slope=slope, pairs=pairs)
+        # kinetic head |u|^2/2 of the fluid near each matching particle (the Bernoulli term
+        # the seed paper drops; a case adds it with combine ... ke = 1.0)
+        ke = fluid_head(pts, fpos, 0.5 * np.sum(fv ** 2, axis=1), 1.0, 0.0, radius,
+                        np.zeros(pts.shape[0]), pairs=pairs)
+        return q, ke
+
+    def _matching_pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """(row index, particle index) of the fluid particles in the Verlet list of each
+        matching particle; cached until the list is rebuilt."""
+        key = (getattr(self, "rebuilds", 0), id(self._nl))
+        if getattr(self, "_mpairs_key", None) != key:
+            ip, ix = self._nl
+            start, stop = ip[self.match_idx], ip[self.match_idx + 1]
+            cnt = (stop - start).astype(np.int64)
+            rows = np.repeat(np.arange(self.match_idx.size), cnt)
+            off = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            cols = np.asarray(ix)[np.repeat(start, cnt) + off].astype(np.int64)
+            keep = self.kind[cols] == K.FLUID
+            self._mpairs = (rows[keep], cols[keep])
+            self._mpairs_key = key
+        return self._mpairs
 
     def set_interface(self, name: str, interface: Interface) -> None:
         self._boundary(name)
@@ -782,6 +847,13 @@ class MPSSolver(Solver):
             st["match_uz"] = self.match_uz.copy()
             st["match_ux"] = self.match_ux.copy()
             st["match_dz"] = self.match_dz.copy()
+            st["match_uz_prev"] = self.match_uz_prev.copy()
+            st["match_az"] = self.match_az.copy()
+            st["match_uz_last"] = self.match_uz_last.copy()
+            if self.match_mean is not None:
+                st["match_mean_t"] = float(self.match_mean[0])
+                st["match_mean_q"] = self.match_mean[1].copy()
+                st["match_mean_ke"] = self.match_mean[2].copy()
         return st
 
     def restore_state(self, state) -> None:
@@ -795,6 +867,14 @@ class MPSSolver(Solver):
             self.match_uz = np.array(state["match_uz"]).copy()
             self.match_ux = np.array(state["match_ux"]).copy()
             self.match_dz = np.array(state["match_dz"]).copy()
+            self.match_uz_prev = np.array(state.get("match_uz_prev", self.match_uz)).copy()
+            self.match_az = np.array(state.get("match_az", 0.0 * self.match_uz)).copy()
+            self.match_uz_last = np.array(state.get("match_uz_last", self.match_uz)).copy()
+            self.match_mean = None
+            if "match_mean_t" in state:
+                self.match_mean = (float(state["match_mean_t"]),
+                                   np.array(state["match_mean_q"]).copy(),
+                                   np.array(state["match_mean_ke"]).copy())
         # the same neighbour list (built from the same positions) and the same preconditioner
         cur = self.pos
         self.pos = np.array(state["nl_pos"]).copy()
