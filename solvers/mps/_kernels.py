@@ -1011,3 +1011,41 @@ def corrected_gradient(pos, p, kind, indptr, indices, re, coef, maxkind, eig_min
         out[i, 0] = (c0 * gx + c1 * gz) + s * hx
         out[i, 1] = (c1 * gx + c2 * gz) + s * hz
     return out
+
+
+@numba.njit(cache=True, error_model="numpy")
+def row_head(pts, pos, p, vel, kind, rows, cols, radius, rho, g, slope, q_fallback):
+    """Head and kinetic head at the matching particles: the kernel-weighted means
+
+        q_i = sum_j w_ij (p_j/rho + g z_j - slope_i (z_j - z_i)) / sum_j w_ij,
+        ke_i = sum_j w_ij |u_j|^2 / 2 / sum_j w_ij,     w_ij = radius / r_ij - 1,
+
+    over the fluid particles j within ``radius`` of point i, taken from the candidate pairs
+    (rows[k], cols[k]) (a superset, e.g. the Verlet list). Where no fluid particle is near,
+    q_i = q_fallback[i] and ke_i = 0. Twin: ``matching.fluid_head`` (numpy).
+    """
+    n = pts.shape[0]
+    num_q = np.zeros(n)
+    num_k = np.zeros(n)
+    den = np.zeros(n)
+    for k in range(rows.size):
+        i = rows[k]
+        j = cols[k]
+        if kind[j] != FLUID:
+            continue
+        dx = pos[j, 0] - pts[i, 0]
+        dz = pos[j, 1] - pts[i, 1]
+        r = np.sqrt(dx * dx + dz * dz)
+        if r <= 0.0 or r >= radius:
+            continue
+        w = radius / max(r, 1e-12 * radius) - 1.0
+        num_q[i] += w * ((p[j] / rho + g * pos[j, 1]) - slope[i] * dz)
+        num_k[i] += w * (0.5 * (vel[j, 0] * vel[j, 0] + vel[j, 1] * vel[j, 1]))
+        den[i] += w
+    q = q_fallback.copy()
+    ke = np.zeros(n)
+    for i in range(n):
+        if den[i] > 0.0:
+            q[i] = num_q[i] / den[i]
+            ke[i] = num_k[i] / den[i]
+    return q, ke

@@ -791,6 +791,11 @@ class MPSSolver(Solver):
             # within re_lap); all particles passed, the pairs pick the fluid ones
             pairs = self._matching_pairs()
             fpos, fp, fv = self.pos, self.p, self.vel
+            if ms.pressure == "fluid":  # the compiled twin of fluid_head, both heads at once
+                slope = (-self.match_az if ms.head_slope == "acceleration"
+                         else np.zeros(pts.shape[0]))
+                return K.row_head(pts, fpos, fp, fv, self.kind, pairs[0], pairs[1], radius,
+                                  s.rho, s.g, np.ascontiguousarray(slope, dtype=float), q)
         else:
             pairs = None
             fl = np.nonzero((self.kind == K.FLUID)

@@ -124,7 +124,8 @@ def test_matching_head_is_the_mean_over_the_sub_steps_of_an_advance():
 
 def test_matching_head_from_the_verlet_list_equals_the_tree_search():
     """The row's head and kinetic head from the solver's neighbour list (the fast path, every
-    sub-step with sample = 'mean') agree with the k-d tree search on a disturbed state."""
+    sub-step with sample = 'mean': the compiled kernel row_head) agree with the k-d tree
+    search of the numpy fluid_head on a disturbed state, with the row accelerating."""
     s = build_settings(MPSSolver.Settings, {
         "dp": 0.02, "tank": {"length": 0.6, "depth": 0.15, "bottom": "matching"}})
     m = MPSSolver(s)
@@ -132,6 +133,7 @@ def test_matching_head_from_the_verlet_list_equals_the_tree_search():
     m.match_uz = 0.05 * np.cos(np.linspace(0.0, 6.0, m.match_idx.size))
     for _ in range(20):
         m._step(0.001)
+    m.match_az = 0.5 * np.sin(np.linspace(0.0, 4.0, m.match_idx.size))  # the slope term too
     q_fast, ke_fast = m._matching_head()
     m._nl, nl = None, m._nl
     q_tree, ke_tree = m._matching_head()
