@@ -162,8 +162,17 @@ class Settings:
     gamma: float = param(0.2, doc="plain: relaxation of the density source", gt=0, le=1)
     gamma_mixed: float = param(0.05, doc="lownoise: weight of the density term of the mixed "
                                "source", ge=0, le=1)
-    alpha: float = param(1e-9, doc="quasi-compressibility (PPE diagonal alpha/dt^2 p)",
-                         unit="1/Pa", ge=0)
+    alpha: float = param(1e-9, doc="quasi-compressibility (PPE diagonal alpha/dt^2 p); "
+                         "not used when sound_speed > 0", unit="1/Pa", ge=0)
+    sound_speed: float = param(
+        0.0, doc="artificial sound speed c_s of a weakly compressible PPE (0: off, the alpha "
+        "term above): the continuity equation (p^{n+1} - p^n)/(rho c_s^2 dt) = -div u^{n+1} "
+        "adds (p^{n+1} - p^n)/c_s^2 to the PPE (Ikeda et al. 2001 with the pressure of the "
+        "last step, as in weakly compressible MPS, Shakibaeinia & Jin 2010), so an impact "
+        "builds its pressure at the acoustic rate, bounded near rho c_s du, instead of "
+        "rho du dp/dt within one sub-step; in steady flow the term vanishes (hydrostatics "
+        "unchanged). It acts where c_s dt < dp (short sub-steps, i.e. violent flow); see "
+        "solvers/mps/README.md (Buchner)", unit="m/s", ge=0)
     clip_negative: bool = param(True, doc="set negative pressures to zero after the solve")
     collision_distance: float = param(0.5, doc="collision model acts below this distance, in dp",
                                       ge=0, lt=1)
@@ -575,17 +584,30 @@ class MPSSolver(Solver):
         # 3. pressure Poisson equation
         m = self.m
         ppe = K.ppe_matrix if self.reference else K.ppe_matrix_sorted
+        # quasi-compressibility: alpha rho p^{n+1}, or (p^{n+1} - p^n)/c_s^2 (sound_speed)
+        comp = 1.0 / (s.sound_speed * s.sound_speed) if s.sound_speed > 0 else s.alpha * s.rho
         a_ip, a_ix, a_dat = ppe(self.pos, self.kind, self.surface, m, *self._nl_lap,
                                 self.re_lap, self.ktype_lap, dt * dt * self.lap_coef,
-                                s.alpha * s.rho, dt * dt * self.lap_coef * self.n0_lap)
+                                comp, dt * dt * self.lap_coef * self.n0_lap)
         a = sp.csr_matrix((a_dat, a_ix.view(np.int32), a_ip.view(np.int32)), shape=(m, m))
         rel = (self.ndens[:m] - self.n0) / self.n0
+        # density term gamma (rho rel - p^n/c_s^2): with a sound speed, the density error is
+        # measured from the density the equation of state gives the last pressure (else it
+        # would add gamma rho c_s^2 rel every sub-step to the carried pressure: a water hammer
+        # 1.6 rho c_s U instead of rho c_s U, and more the shorter the sub-step)
+        if s.sound_speed > 0:
+            pn = comp * self.p[:m]
+            drel = s.rho * rel - pn
+        else:
+            drel = s.rho * rel
         if self.mixed_source:
             div = K.divergence(self.pos, self.vel, self.kind, *self._nl_n, self.re_n,
                                self.grad_coef)[:m]
-            b = -s.rho * dt * div + s.gamma_mixed * s.rho * rel
+            b = -s.rho * dt * div + s.gamma_mixed * drel
         else:
-            b = s.gamma * s.rho * rel
+            b = s.gamma * drel
+        if s.sound_speed > 0:
+            b += pn
         b[self.surface[:m] | (self.kind[:m] > K.WALL)] = 0.0
         tic = self._tick("assemble", tic)
         x0 = self.p[:m].copy()
