@@ -170,9 +170,11 @@ class Settings:
         "adds (p^{n+1} - p^n)/c_s^2 to the PPE (Ikeda et al. 2001 with the pressure of the "
         "last step, as in weakly compressible MPS, Shakibaeinia & Jin 2010), so an impact "
         "builds its pressure at the acoustic rate, bounded near rho c_s du, instead of "
-        "rho du dp/dt within one sub-step; in steady flow the term vanishes (hydrostatics "
-        "unchanged). It acts where c_s dt < dp (short sub-steps, i.e. violent flow); see "
-        "solvers/mps/README.md (Buchner)", unit="m/s", ge=0)
+        "rho du dp/dt within one sub-step (the density term is then weighted by "
+        "D/(D + 1/c_s^2), D = dt^2 times the Laplacian's lattice diagonal). It acts where "
+        "c_s dt < dp (short sub-steps, i.e. violent flow). NOT stable in still water below "
+        "about 100 m/s at dp = 10 mm (hydrostatic RMS error 56 % with 70 m/s, 1.0 % with "
+        "150 m/s), so off by default; see solvers/mps/README.md (Buchner)", unit="m/s", ge=0)
     clip_negative: bool = param(True, doc="set negative pressures to zero after the solve")
     collision_distance: float = param(0.5, doc="collision model acts below this distance, in dp",
                                       ge=0, lt=1)
@@ -591,23 +593,29 @@ class MPSSolver(Solver):
                                 comp, dt * dt * self.lap_coef * self.n0_lap)
         a = sp.csr_matrix((a_dat, a_ix.view(np.int32), a_ip.view(np.int32)), shape=(m, m))
         rel = (self.ndens[:m] - self.n0) / self.n0
-        # density term gamma (rho rel - p^n/c_s^2): with a sound speed, the density error is
-        # measured from the density the equation of state gives the last pressure (else it
-        # would add gamma rho c_s^2 rel every sub-step to the carried pressure: a water hammer
-        # 1.6 rho c_s U instead of rho c_s U, and more the shorter the sub-step)
+        # density term: with a sound speed it is weighted by f = D/(D + 1/c_s^2), D the
+        # Laplacian's lattice diagonal dt^2 <lap> (1 in still water where c_s dt >> dp, -> 0
+        # for c_s dt << dp): once the pressure is carried from step to step, a density error
+        # left in place would add gamma rho c_s^2 rel to it every sub-step (a water hammer of
+        # 1.6 rho c_s U at dt = 2e-4 s instead of rho c_s U, more the shorter the sub-step).
+        # Measuring it from the equation-of-state density of p^n instead (rho rel - p^n/c_s^2)
+        # made the still-water column oscillate acoustically (hydrostatic RMS error 27 %).
+        gam = s.gamma_mixed if self.mixed_source else s.gamma
         if s.sound_speed > 0:
-            pn = comp * self.p[:m]
-            drel = s.rho * rel - pn
-        else:
+            lap_diag = dt * dt * self.lap_coef * self.n0_lap
             drel = s.rho * rel
+            drel *= lap_diag / (lap_diag + comp)
+            dens = gam * drel
+        else:
+            dens = gam * s.rho * rel     # (the operation order of session 2: bit for bit)
         if self.mixed_source:
             div = K.divergence(self.pos, self.vel, self.kind, *self._nl_n, self.re_n,
                                self.grad_coef)[:m]
-            b = -s.rho * dt * div + s.gamma_mixed * drel
+            b = -s.rho * dt * div + dens
         else:
-            b = s.gamma * drel
+            b = dens
         if s.sound_speed > 0:
-            b += pn
+            b += comp * self.p[:m]
         b[self.surface[:m] | (self.kind[:m] > K.WALL)] = 0.0
         tic = self._tick("assemble", tic)
         x0 = self.p[:m].copy()
