@@ -10,7 +10,8 @@ The probe is the mean pressure of the fluid and wall particles within 2.1 dp of 
 on the wall (a transducer integrates over its face), averaged in time over each output interval
 of 0.01 in t* (2.5 ms; ``--instantaneous``: the value at the output time, as in session 1);
 the series is smoothed by a running mean over 0.05 in t* before the peak is taken.
-The first impact peak is the largest p* in t* in [2, 3.5].
+The first impact peak is the largest p* in t* in [2, 3.5]. As a diagnostic the script also
+prints the figures of the right wall's wall particles within 2.1 dp of P1 alone.
 
     OMP_NUM_THREADS=1 python cases/dam_break/buchner.py --dp 0.01 --formulation lownoise plain
 """
@@ -65,25 +66,37 @@ def run(dp: float = 0.01, formulation: str = "lownoise", t_star_end: float = 5.6
     m.initialize(0.0)
     scale = math.sqrt(G / H)
     out_dt = 0.01 / scale
-    ts, ps = [], []
+    ts, ps, pw = [], [], []
     t0 = time.perf_counter()
     while m.time < t_star_end / scale - 1e-12:
         if average:
-            t_out, acc = m.time + out_dt, 0.0
+            t_out, acc, accw = m.time + out_dt, 0.0, 0.0
             while m.time < t_out - 1e-12:
                 h = min(m.max_stable_dt(), t_out - m.time)
                 m.advance(h)
                 acc += h * np.nan_to_num(m.probe_pressure(L, -H + ZP))
-            p = acc / out_dt
+                accw += h * wall_pressure(m)
+            p, q = acc / out_dt, accw / out_dt
         else:
             m.advance(out_dt)
-            p = m.probe_pressure(L, -H + ZP)
+            p, q = m.probe_pressure(L, -H + ZP), wall_pressure(m)
         ts.append(m.time * scale)
         ps.append(p / (s.rho * G * H))
+        pw.append(q / (s.rho * G * H))
     r = figures(np.array(ts), np.nan_to_num(np.array(ps)))
+    r["wall_probe"] = figures(np.array(ts), np.array(pw))
     r.update(wall=time.perf_counter() - t0, steps=m.step_count, n_fluid=m.n_fluid0,
-             ts=np.array(ts), ps=np.array(ps))
+             ts=np.array(ts), ps=np.array(ps), pw=np.array(pw))
     return r
+
+
+def wall_pressure(m: MPSSolver) -> float:
+    """Diagnostic probe: mean pressure of the right wall's wall-layer particles within
+    2.1 dp of P1 (the pressure the wall itself carries; the fluid particles next to a thin
+    run-up sheet are often free-surface particles, p = 0, which the acceptance probe
+    averages in)."""
+    sel = (m.kind == 1) & (m.pos[:, 0] > L) & (np.abs(m.pos[:, 1] - (-H + ZP)) < m.re_n)
+    return float(m.p[sel].mean()) if np.any(sel) else 0.0
 
 
 def main() -> None:
@@ -106,7 +119,7 @@ def main() -> None:
             print(f"{f:9s} dp = {a.dp} m: DIVERGED ({exc})", flush=True)
             continue
         if a.save:
-            np.savez(f"{a.save}_{f}.npz", ts=r["ts"], ps=r["ps"])
+            np.savez(f"{a.save}_{f}.npz", ts=r["ts"], ps=r["ps"], pw=r["pw"])
         print(f"{f:9s} dp = {a.dp} m ({r['n_fluid']} fluid, {r['steps']} steps, "
               f"{r['wall']:.0f} s): first peak t* = {r['t_peak']:.3f} "
               f"({100 * (r['t_peak'] / e['t_peak'] - 1):+.1f} %, target 10 %), "
@@ -114,6 +127,12 @@ def main() -> None:
               f"plateau {r['plateau']:.3f} ({100 * (r['plateau'] / e['plateau'] - 1):+.1f} %, "
               f"target 15 %); impulse {r['impulse']:.3f} "
               f"({100 * (r['impulse'] / e['impulse'] - 1):+.1f} %, target 15 %)", flush=True)
+        w = r["wall_probe"]
+        print(f"{'':9s} wall particles only (diagnostic): first peak t* = {w['t_peak']:.3f} "
+              f"({100 * (w['t_peak'] / e['t_peak'] - 1):+.1f} %), p* {w['p_peak']:.3f}; "
+              f"plateau {w['plateau']:.3f} ({100 * (w['plateau'] / e['plateau'] - 1):+.1f} %); "
+              f"impulse {w['impulse']:.3f} ({100 * (w['impulse'] / e['impulse'] - 1):+.1f} %)",
+              flush=True)
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ Run from the worktree root::
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -90,8 +91,11 @@ def main() -> None:
     ap.add_argument("--gradient", default="auto",
                     choices=["auto", "plain", "symmetric", "offset", "stabilised",
                              "corrected"])
+    ap.add_argument("--set", default="{}", help="further solver settings as JSON, e.g. "
+                    "'{\"sound_speed\": 34.3}'")
     a = ap.parse_args()
-    r = run(a.dp, a.t_end, a.formulation, verbose=True, extra={"gradient": a.gradient})
+    r = run(a.dp, a.t_end, a.formulation, verbose=True,
+            extra={"gradient": a.gradient, **json.loads(a.set)})
     print(f"\nhydrostatic tank, H = 0.5 m, dp = {a.dp} m, {a.formulation}, gradient "
           f"{a.gradient}, {r['n_fluid']} fluid "
           f"particles, {r['steps']} steps, {r['wall']:.1f} s wall")
