@@ -78,6 +78,15 @@ def period_and_depth(path: Path) -> tuple[float, float]:
     return float(T), float(h)
 
 
+def running_mean(eta: np.ndarray, n: int) -> np.ndarray:
+    """Centred running mean over n samples, ignoring NaN (columns without fluid)."""
+    ok = np.isfinite(eta)
+    kern = np.ones(n)
+    num = np.convolve(np.where(ok, eta, 0.0), kern, mode="same")
+    den = np.convolve(ok.astype(float), kern, mode="same")
+    return np.where(den > 0, num / np.maximum(den, 1), np.nan)
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run", type=Path)
@@ -87,6 +96,10 @@ def main(argv=None) -> None:
     ap.add_argument("--x-min", type=float, default=0.5)
     ap.add_argument("--x-max", type=float, default=3.4)
     ap.add_argument("--plots", type=Path, help="directory for a profile plot")
+    ap.add_argument("--smooth", type=float, default=0.0,
+                    help="running mean of the profile over this window (m) before the zero "
+                    "crossings: removes the particle surface's dp-scale steps, which add "
+                    "crossings that are not the wave's (0: off)")
     args = ap.parse_args(argv)
     T, h = period_and_depth(args.run)
     h = args.depth or h
@@ -98,14 +111,17 @@ def main(argv=None) -> None:
         eta = surface(args.run, t, xs)
         if eta is None:
             continue
+        if args.smooth > 0:
+            eta = running_mean(eta, max(1, int(round(args.smooth / 0.01))))
         try:
             lams.append(wavelength_from_profile(xs, eta - np.nanmean(eta)))
         except ValueError:
             pass
     if lams:
         lam = float(np.mean(lams))
+        sm = f", profile smoothed over {args.smooth:g} m" if args.smooth > 0 else ""
         print(f"  wavelength (zero crossings about the mean level, x in [{args.x_min}, "
-              f"{args.x_max}] m, {len(lams)} profiles t = 7.5-10 s): {lam:.3f} m, "
+              f"{args.x_max}] m, {len(lams)} profiles t = 7.5-10 s{sm}): {lam:.3f} m, "
               f"{100 * (lam / lam_lin - 1):+.1f} % against linear theory")
     else:
         print("  wavelength: no profile with 3 zero crossings at t = 7.5-10 s")
