@@ -1,74 +1,173 @@
-"""Floating-box throughput (issue 8): particle-steps per second of the MPS upper region of
-the seed paper's set-up at full resolution (``cases/floating_box/case_paper.toml``: 5.0 m x
-0.25 m above the matching line, dp = 5 mm, plunger, box B 0.32 m x 0.12 m with a free body),
-against the same region without the body. Target: >= 400,000 particle-steps/s.
+"""Floating-box throughput (issue 8, acceptance 4): particle-steps per second of the whole
+coupled step of the seed paper's set-up at full resolution (``cases/floating_box/case_paper.toml``:
+MPS above the matching line d = 0.2525 m with the free box, dp = 5 mm; linear BEM below; the
+two exchanges), as ``cosim run`` steps it. Target: >= 400,000 particle-steps/s.
 
-The matching row is held still (u_z = 0; no lower region here): the cost of the MPS step and
-of the body (particle placement, load, dynamics) is what is timed.
+A particle-step is one fluid particle through one MPS sub-step (the case's coupling step of
+1 ms is two MPS sub-steps of dt_max = 0.5 ms); the figure is fluid particles x MPS sub-steps
+/ wall time of the coupled steps. Stages: the MPS advance (with the body; its own stages
+from ``MPSSolver.timings``), the BEM advance, the two exchanges (get interface, transfers,
+set interface) and the state copy ``cosim run`` keeps of every step to undo a diverging one
+(``--no-keep-last-good``: left out).
 
-    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/floating_box.py --steps 30 --repeat 3
+Threads: one, for everything, unless ``--threads N``: NUMBA_NUM_THREADS, OMP/OPENBLAS/
+MKL_NUM_THREADS are set before numba and numpy load, and threadpoolctl limits the BLAS pools
+(``cosim run --threads 1`` does the same). What was threaded before (measured 2026-12-16):
+OpenBLAS (numpy's; 2 threads by default on this machine), used by the BEM's dense
+solve/products each step, and numba's ``prange`` in the BEM assembly (once, at start). The
+script prints the pools it finds and the CPU / wall ratio of every stage: ~1.0 for one thread
+on an otherwise idle core.
+
+    python benchmarks/floating_box.py --steps 20 --repeat 2
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
-import tomllib
 from pathlib import Path
 
-import numpy as np
+
+def _threads_from_argv() -> int:
+    for i, a in enumerate(sys.argv):
+        if a == "--threads" and i + 1 < len(sys.argv):
+            return int(sys.argv[i + 1])
+        if a.startswith("--threads="):
+            return int(a.split("=", 1)[1])
+    return 1
+
+
+# before numba / numpy load: one thread unless told otherwise
+_N = _threads_from_argv()
+for _k in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_k] = str(_N)
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))   # this checkout's solvers/ first
+sys.path.insert(0, str(ROOT))   # this checkout's cosim/ and solvers/ first
 
-from cosim.config import build_settings  # noqa: E402
-from solvers.mps import MPSSolver, Settings  # noqa: E402
+import numba  # noqa: E402
+import numpy as np  # noqa: E402
+from threadpoolctl import threadpool_info, threadpool_limits  # noqa: E402
+
+from cosim.case import case_from_dict  # noqa: E402
+from cosim.config import read_toml  # noqa: E402
+from cosim.coupling import LOCAL  # noqa: E402
 
 
-def measure(tab: dict, steps: int, repeat: int,
-            dt: float) -> tuple[int, int, float, dict, float]:
-    m = MPSSolver(build_settings(Settings, tab))
-    m.initialize(0.0)
-    m.advance(10 * dt)            # compile and warm up
-    nf = int(np.count_nonzero(m.kind == 0))
+class Clock:
+    """Wall and CPU time per stage, by wrapping callables."""
+
+    def __init__(self):
+        self.wall: dict[str, float] = {}
+        self.cpu: dict[str, float] = {}
+
+    def wrap(self, key: str, fn):
+        def timed(*a, **k):
+            t0, c0 = time.perf_counter(), time.process_time()
+            try:
+                return fn(*a, **k)
+            finally:
+                self.wall[key] = self.wall.get(key, 0.0) + time.perf_counter() - t0
+                self.cpu[key] = self.cpu.get(key, 0.0) + time.process_time() - c0
+        return timed
+
+    def clear(self):
+        self.wall.clear()
+        self.cpu.clear()
+
+
+def build(case_path: str, body: bool):
+    data = read_toml(case_path)
+    if not body:
+        data["solvers"]["upper"].pop("body", None)
+    case = case_from_dict(data, source=case_path)
+    c = case.build(LOCAL)
+    c.initialize(case.case.t_start)
+    return case, c
+
+
+def measure(case_path: str, body: bool, steps: int, repeat: int, keep: bool, warm: int):
+    case, c = build(case_path, body)
+    dt = case.case.dt
+    up, lo = c.solvers["upper"], c.solvers["lower"]
+    clock = Clock()
+    up.advance = clock.wrap("MPS advance", up.advance)
+    lo.advance = clock.wrap("BEM advance", lo.advance)
+    c._run = clock.wrap("exchanges", c._run)
+
+    def step():
+        if keep:
+            t0, c0 = time.perf_counter(), time.process_time()
+            c.save_state()
+            clock.wall["state copy"] = clock.wall.get("state copy", 0.0) + time.perf_counter() - t0
+            clock.cpu["state copy"] = clock.cpu.get("state copy", 0.0) + time.process_time() - c0
+        c.advance(dt)
+
+    for _ in range(warm):          # compile and warm up
+        step()
+    nf = int(np.count_nonzero(up.kind == 0))
     best = None
     for _ in range(repeat):
-        m.timings.clear()
+        clock.clear()
+        up.timings.clear()
+        up.cpu_timings.clear()
+        n0 = up.step_count
         t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(steps):
-            m.advance(dt)
+            step()
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        if best is None or wall < best[0]:
-            best = (wall, dict(m.timings), cpu)
-    return nf, int(m.pos.shape[0]), best[0], best[1], best[2]
+        sub = up.step_count - n0
+        if best is None or wall < best["wall"]:
+            best = {"wall": wall, "cpu": cpu, "sub": sub, "stages": dict(clock.wall),
+                    "stages_cpu": dict(clock.cpu), "mps": dict(up.timings),
+                    "mps_cpu": dict(up.cpu_timings)}
+    best.update(nf=nf, n=int(up.pos.shape[0]), n_bem=int(getattr(lo, "n_nodes", 0) or 0),
+                dt=dt)
+    return best
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=30)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--steps", type=int, default=20, help="coupled steps per repeat")
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--warm", type=int, default=5, help="coupled steps before timing")
+    ap.add_argument("--threads", type=int, default=1, help="numba and BLAS threads")
     ap.add_argument("--case", default=str(ROOT / "cases" / "floating_box" / "case_paper.toml"))
+    ap.add_argument("--without-body", action="store_true",
+                    help="also time the same hybrid without the body")
+    ap.add_argument("--no-keep-last-good", action="store_true",
+                    help="leave out the per-step state copy of cosim run")
     a = ap.parse_args()
-    with open(a.case, "rb") as f:
-        tab = tomllib.load(f)["solvers"]["upper"]
-    tab = {k: v for k, v in tab.items() if k not in ("type", "rank")}
-    dt = float(tab.get("dt_max", 1e-3))
-    rows = []
-    for label, t in (("with body", tab), ("without body",
-                                          {k: v for k, v in tab.items() if k != "body"})):
-        nf, n, wall, tim, cpu = measure(t, a.steps, a.repeat, dt)
-        rows.append((label, nf, n, wall, tim, cpu))
-    for label, nf, n, wall, _, cpu in rows:
-        print(f"{label:13s}: {nf} fluid particles ({n} with walls), {a.steps} steps of {dt:g} s, "
-              f"best of {a.repeat}: {1e3 * wall / a.steps:.1f} ms/step wall, "
-              f"{nf * a.steps / wall:,.0f} particle-steps/s (target >= 400,000); CPU "
-              f"{1e3 * cpu / a.steps:.1f} ms/step = {nf * a.steps / cpu:,.0f} particle-steps/s")
-    stages = sorted(rows[0][4].items(), key=lambda kv: -kv[1])
-    print("stages with the body (ms/step): "
-          + ", ".join(f"{k} {1e3 * v / a.steps:.1f}" for k, v in stages))
-    print(f"the body costs {100 * (rows[0][5] / rows[1][5] - 1):+.1f} % of the step's CPU time "
-          f"(same run, noisy machine: compare repeats)")
+    threadpool_limits(limits=a.threads)
+    numba.set_num_threads(a.threads)
+    pools = [f"{p['internal_api']} {p['num_threads']}" for p in threadpool_info()]
+    print(f"threads: numba {numba.get_num_threads()} (layer {numba.config.THREADING_LAYER}), "
+          f"BLAS/OpenMP pools: {', '.join(pools) or 'none'}; load average "
+          f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    rows = [("with body", measure(a.case, True, a.steps, a.repeat, not a.no_keep_last_good,
+                                  a.warm))]
+    if a.without_body:
+        rows.append(("without body", measure(a.case, False, a.steps, a.repeat,
+                                             not a.no_keep_last_good, a.warm)))
+    for label, r in rows:
+        ps = r["nf"] * r["sub"]
+        print(f"{label}: {r['nf']} fluid particles ({r['n']} MPS particles with walls and "
+              f"body), {a.steps} coupled steps of {r['dt']:g} s = {r['sub']} MPS sub-steps, best "
+              f"of {a.repeat}: {1e3 * r['wall'] / a.steps:.1f} ms per coupled step wall, "
+              f"**{ps / r['wall']:,.0f} particle-steps/s by wall time** (target >= 400,000); "
+              f"CPU {1e3 * r['cpu'] / a.steps:.1f} ms = {ps / r['cpu']:,.0f} particle-steps/s "
+              f"(CPU / wall {r['cpu'] / r['wall']:.2f})")
+        acc = sum(r["stages"].values())
+        st = sorted(r["stages"].items(), key=lambda kv: -kv[1])
+        print("  stages (ms per coupled step, wall [CPU/wall]): " + ", ".join(
+            f"{k} {1e3 * v / a.steps:.1f} [{r['stages_cpu'][k] / max(v, 1e-12):.2f}]"
+            for k, v in st) + f", rest {1e3 * (r['wall'] - acc) / a.steps:.1f}")
+        mst = sorted(r["mps"].items(), key=lambda kv: -kv[1])
+        print("  MPS stages (ms per coupled step, wall): " + ", ".join(
+            f"{k} {1e3 * v / a.steps:.1f}" for k, v in mst))
+    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
 if __name__ == "__main__":
