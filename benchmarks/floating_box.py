@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -78,6 +79,19 @@ class Clock:
         self.cpu.clear()
 
 
+def thread_ticks() -> dict[str, int]:
+    """CPU clock ticks (user + system) of each OS thread of this process (Linux /proc)."""
+    out = {}
+    try:
+        for t in os.listdir("/proc/self/task"):
+            with open(f"/proc/self/task/{t}/stat") as f:
+                st = f.read().rsplit(")", 1)[1].split()
+            out[t] = int(st[11]) + int(st[12])
+    except OSError:   # not Linux
+        pass
+    return out
+
+
 def build(case_path: str, body: bool):
     data = read_toml(case_path)
     if not body:
@@ -114,13 +128,19 @@ def measure(case_path: str, body: bool, steps: int, repeat: int, keep: bool, war
         up.timings.clear()
         up.cpu_timings.clear()
         n0 = up.step_count
+        k0 = thread_ticks()
         t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(steps):
             step()
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        k1 = thread_ticks()
+        main_id = str(threading.get_native_id())
+        dk = {t: k1[t] - k0.get(t, 0) for t in k1}
         sub = up.step_count - n0
         if best is None or wall < best["wall"]:
             best = {"wall": wall, "cpu": cpu, "sub": sub, "stages": dict(clock.wall),
+                    "threads": len(k1), "other": sum(v for t, v in dk.items() if t != main_id)
+                    / max(sum(dk.values()), 1),
                     "stages_cpu": dict(clock.cpu), "mps": dict(up.timings),
                     "mps_cpu": dict(up.cpu_timings)}
     best.update(nf=nf, n=int(up.pos.shape[0]), n_bem=int(getattr(lo, "n_nodes", 0) or 0),
@@ -158,7 +178,8 @@ def main() -> None:
               f"of {a.repeat}: {1e3 * r['wall'] / a.steps:.1f} ms per coupled step wall, "
               f"**{ps / r['wall']:,.0f} particle-steps/s by wall time** (target >= 400,000); "
               f"CPU {1e3 * r['cpu'] / a.steps:.1f} ms = {ps / r['cpu']:,.0f} particle-steps/s "
-              f"(CPU / wall {r['cpu'] / r['wall']:.2f})")
+              f"(CPU / wall {r['cpu'] / r['wall']:.2f}); {r['threads']} OS threads, "
+              f"{100 * r['other']:.0f} % of the CPU time on threads other than the main one")
         acc = sum(r["stages"].values())
         st = sorted(r["stages"].items(), key=lambda kv: -kv[1])
         print("  stages (ms per coupled step, wall [CPU/wall]): " + ", ".join(

@@ -298,8 +298,9 @@ def main() -> None:
           f"{area[-1]:.5f} ({100 * (area[-1] / area[0] - 1):+.2f} %)")
     if len(area) > 2:
         a1 = area[1:]
-        print(f"  after the first output (t = {area_t[1]:.2f} s; the lattice start settles: the "
-              f"top row sinks ~0.1 dp): range {100 * (a1.min() / a1[0] - 1):+.2f} .. "
+        print(f"  after the first output (t = {area_t[1]:.2f} s; the lattice start settles: "
+              f"at dp 20 mm the "
+              f"top row sank 0.13 dp in 0.04 s): range {100 * (a1.min() / a1[0] - 1):+.2f} .. "
               f"{100 * (a1.max() / a1[0] - 1):+.2f} %, end {100 * (a1[-1] / a1[0] - 1):+.2f} %")
     last = run.snap_t >= run.snap_t[-1] - a.periods * T - 1e-9
     k = int(np.argmax(deck))

@@ -206,7 +206,7 @@ def test_dry_body_in_a_swaying_frame_and_the_coupling_mass_fixed_point():
 
 
 @pytest.mark.parametrize("case", ["case_still.toml", "case_tank.toml", "case_paper.toml",
-                                  "case_paper_coarse.toml"])
+                                  "case_paper_10mm.toml", "case_paper_coarse.toml"])
 def test_floating_box_case_files_build(case):
     import tomllib
     from pathlib import Path
