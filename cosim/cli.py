@@ -16,14 +16,29 @@ from pathlib import Path
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
 
+def _env_threads() -> int | None:
+    for key in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                "MKL_NUM_THREADS"):
+        try:
+            n = int(os.environ.get(key, ""))
+        except ValueError:
+            continue
+        if n > 0:
+            return n
+    return None
+
+
 def _pin_threads(threads: int | None, ranks: int) -> int:
     """Threads per rank for numba and BLAS: given, or the cores shared out among the ranks.
 
     Must run before numba is imported (the solver plugins import it), so NUMBA_NUM_THREADS is
     set in the environment; BLAS pools already loaded by numpy are limited with threadpoolctl.
-    Oversubscribed BLAS made a CG solve 15x slower on a 2-core machine.
+    Oversubscribed BLAS made a CG solve 15x slower on a 2-core machine. Without ``threads``
+    a thread count already in the environment (NUMBA_NUM_THREADS, then OMP/OPENBLAS/MKL) is
+    kept for the BLAS pools too (before 2026-12-16 they were set to cores / ranks regardless:
+    ``OPENBLAS_NUM_THREADS=1 cosim run`` ran OpenBLAS on 2 threads).
     """
-    n = threads or max(1, (os.cpu_count() or 1) // max(ranks, 1))
+    n = threads or _env_threads() or max(1, (os.cpu_count() or 1) // max(ranks, 1))
     for key in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                 "MKL_NUM_THREADS"):
         if threads or key not in os.environ:

@@ -101,3 +101,18 @@ def test_run_with_a_broken_case_exits_2_without_traceback(tmp_path):
     path.write_text(broken("misspelt key", tmp_path), encoding="utf-8")
     r = run_cosim("run", str(path), "-o", str(tmp_path / "x.h5"))
     assert r.returncode == 2 and "Traceback" not in r.stderr and "t_edn" in r.stderr
+
+
+def test_run_keeps_the_thread_count_of_the_environment(monkeypatch):
+    """``OPENBLAS_NUM_THREADS=1 cosim run`` (no --threads) must leave BLAS on one thread (it
+    was set to cores / ranks, 2 on the development machine, whatever the environment said)."""
+    import numpy  # noqa: F401  (its OpenBLAS pool)
+    from threadpoolctl import threadpool_info
+
+    from cosim.cli import _pin_threads
+
+    for key in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        monkeypatch.delenv(key, raising=False)
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
+    assert _pin_threads(None, 1) == 1
+    assert all(p["num_threads"] == 1 for p in threadpool_info() if p["user_api"] == "blas")
