@@ -175,9 +175,13 @@ class Settings:
             if not 0.0 < x < self.length:
                 raise SettingsError(f"line point x = {x} m is not strictly inside the tank",
                                     key=f"output.line_x[{i}]")
-        if self.output.line_x and self.output.line_depth > hb:
-            raise SettingsError(f"the sampling line z = -{self.output.line_depth} m is below the "
-                                f"region's bottom z = -{hb} m", key="output.line_depth")
+        d_line = self.output.line_depth
+        if self.output.line_x and (d_line > hb or (d_line == hb and self.bottom != "matching")):
+            # on a wall bottom the line would lie on the boundary, where Green's representation
+            # is singular (a matching bottom is sampled from its own nodes instead)
+            raise SettingsError(f"the sampling line z = -{d_line} m must lie above the "
+                                f"region's bottom z = -{hb} m (strictly, with bottom = 'wall'); "
+                                "set output.line_depth smaller", key="output.line_depth")
         if self.initial.kind == "standing" and self.initial.amplitude >= 0.5 * hb:
             raise SettingsError("the standing-wave amplitude must be well below the depth",
                                 key="initial.amplitude")

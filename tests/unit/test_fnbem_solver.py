@@ -241,3 +241,16 @@ def test_surface_below_the_plunger_edge_stops():
     sv.restore_state(state)
     with pytest.raises(SolverDiverged, match="lower edge z = -0.05"):
         sv.advance(0.001)
+
+
+def test_a_sampling_line_on_a_wall_bottom_is_refused_with_its_key():
+    """A line at the bottom's depth lies on the boundary, where the interior representation is
+    singular (it ended a run with ZeroDivisionError): refused before the run."""
+    from cosim import SettingsError
+
+    base = {"length": 2.0, "depth": 0.15, "output": {"line_x": [0.5, 1.0]}}
+    with pytest.raises(SettingsError, match="line_depth") as err:
+        build_settings(Settings, {**base, "output": {"line_x": [0.5], "line_depth": 0.15}})
+    assert "above the region's bottom" in str(err.value)
+    s = build_settings(Settings, {**base, "output": {"line_x": [0.5], "line_depth": 0.1}})
+    assert s.output.line_depth == 0.1
