@@ -12,6 +12,7 @@ Declared in a case file as ``transfers = [{type = "interpolate", along = "x"}, .
 from __future__ import annotations
 
 import abc
+import functools
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
@@ -220,20 +221,31 @@ def cosine_lowpass(s: np.ndarray, values: np.ndarray, cutoff: float,
     n = v.size
     if n < 3:
         return v.copy()
-    s = np.asarray(s, dtype=float)
+    s = np.ascontiguousarray(s, dtype=float)
+    return _lowpass_matrix(s.tobytes(), float(cutoff), float(stop)) @ v
+
+
+@functools.lru_cache(maxsize=16)
+def _lowpass_matrix(s_bytes: bytes, cutoff: float, stop: float) -> np.ndarray:
+    """The (n, n) matrix of :func:`cosine_lowpass` for the points s (cached: a coupling
+    filters on the same points every step; the matching row moves vertically only)."""
+    s = np.frombuffer(s_bytes, dtype=float)
+    n = s.size
     h = (s.max() - s.min()) / (n - 1)
     a, b = s.min() - 0.5 * h, s.max() + 0.5 * h
     shortest = stop if 0.0 < stop < cutoff else cutoff
     nmax = min(int(np.floor(2.0 * (b - a) / shortest + 1e-9)), n - 1)
     modes = np.arange(nmax + 1)
     basis = np.cos(np.pi * np.outer(s - a, modes) / (b - a))
-    coef, *_ = np.linalg.lstsq(basis, v, rcond=None)
+    project = np.linalg.pinv(basis)  # least-squares coefficients of the modes
     if shortest < cutoff:
         k = np.pi * modes / (b - a)
         kc, ks = 2.0 * np.pi / cutoff, 2.0 * np.pi / stop
         frac = np.clip((k - kc) / (ks - kc), 0.0, 1.0)
-        coef = coef * np.cos(0.5 * np.pi * frac) ** 2
-    return basis @ coef
+        project = (np.cos(0.5 * np.pi * frac) ** 2)[:, None] * project
+    out = basis @ project
+    out.setflags(write=False)
+    return out
 
 
 @transfers.register("lowpass")
