@@ -1,7 +1,7 @@
 """Wall time of one case run three ways: one process, two MPI ranks with the serial scheme,
 two ranks with the parallel scheme (issue: two-rank hybrid).
 
-    python benchmarks/two_ranks.py [CASE.toml] [--repeat 2]
+    python benchmarks/two_ranks.py [CASE.toml] [--repeat 2] [--t-end T]
 
 Prints the wall time of each (best and median of ``--repeat`` interleaved rounds), the
 ratio to the single process, and whether the two-rank serial run wrote the same numbers as
@@ -41,8 +41,10 @@ def run(cmd: list[str]) -> float:
     return wall
 
 
-def with_scheme(case: Path, scheme: str, tmp: Path) -> Path:
+def with_scheme(case: Path, scheme: str, tmp: Path, t_end: float | None = None) -> Path:
     text = case.read_text()
+    if t_end is not None:
+        text = re.sub(r"^t_end\s*=.*$", f"t_end = {t_end}", text, count=1, flags=re.M)
     if re.search(r"^\s*scheme\s*=", text, re.M):
         text = re.sub(r'^(\s*scheme\s*=\s*)"[a-z]+"', rf'\1"{scheme}"', text, flags=re.M)
     else:
@@ -72,13 +74,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("case", nargs="?", default=str(DEFAULT))
     ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--t-end", type=float, help="cut the case to this simulated time (s)")
     args = ap.parse_args()
     case = Path(args.case)
     cosim = [sys.executable, "-m", "cosim", "run", "-q", "--threads", "1"]
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        serial_case = with_scheme(case, "serial", tmp)
-        parallel_case = with_scheme(case, "parallel", tmp)
+        serial_case = with_scheme(case, "serial", tmp, args.t_end)
+        parallel_case = with_scheme(case, "parallel", tmp, args.t_end)
         runs = {
             "1 process, serial scheme": [*cosim, str(serial_case), "-o", str(tmp / "one.h5")],
             "2 ranks, serial scheme": [mpirun(), "-n", "2", *cosim, str(serial_case), "-o",
