@@ -107,12 +107,22 @@ def test_run_keeps_the_thread_count_of_the_environment(monkeypatch):
     """``OPENBLAS_NUM_THREADS=1 cosim run`` (no --threads) must leave BLAS on one thread (it
     was set to cores / ranks, 2 on the development machine, whatever the environment said)."""
     import numpy  # noqa: F401  (its OpenBLAS pool)
-    from threadpoolctl import threadpool_info
+    from threadpoolctl import threadpool_info, threadpool_limits
 
     from cosim.cli import _pin_threads
 
+    blas_before = max((p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"),
+                      default=None)
     for key in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        monkeypatch.delenv(key, raising=False)
+        # setenv first so that the undo also removes what _pin_threads writes: a
+        # NUMBA_NUM_THREADS left in this process's environment makes numba refuse every
+        # later compilation once its pool runs with another size (CI has none exported)
+        monkeypatch.setenv(key, "0")
+        monkeypatch.delenv(key)
     monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
-    assert _pin_threads(None, 1) == 1
-    assert all(p["num_threads"] == 1 for p in threadpool_info() if p["user_api"] == "blas")
+    try:
+        assert _pin_threads(None, 1) == 1
+        assert all(p["num_threads"] == 1 for p in threadpool_info() if p["user_api"] == "blas")
+    finally:
+        if blas_before is not None:
+            threadpool_limits(limits=blas_before, user_api="blas")
