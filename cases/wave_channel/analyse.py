@@ -87,6 +87,33 @@ def running_mean(eta: np.ndarray, n: int) -> np.ndarray:
     return np.where(den > 0, num / np.maximum(den, 1), np.nan)
 
 
+def phase_slope_wavelength(path: Path, period: float, xs: np.ndarray, t0: float,
+                           t1: float, every: float = 0.1) -> tuple[float, float]:
+    """Wavelength from the slope of the phase of the surface's first harmonic along x: at each
+    x a least-squares fit of a + b t + c cos(w t) + d sin(w t) to eta(t) over [t0, t1], the
+    phase unwrapped along x and fitted by a line; returns (2 pi / |slope|, the phase residual
+    RMS in degrees). Unlike zero crossings it is not fooled by a steep, skewed wave or by the
+    particle surface's steps."""
+    ts = np.round(np.arange(t0, t1 + 1e-9, every), 6)
+    rows = [surface(path, float(t), xs) for t in ts]
+    keep = [i for i, r in enumerate(rows) if r is not None]
+    if len(keep) < 8:
+        raise ValueError(f"{path}: fewer than 8 snapshots in [{t0}, {t1}] s")
+    ts, E = ts[keep], np.array([rows[i] for i in keep])
+    w = 2.0 * np.pi / period
+    M = np.column_stack((np.cos(w * ts), np.sin(w * ts), np.ones_like(ts), ts - ts.mean()))
+    phase = np.full(xs.size, np.nan)
+    for j in range(xs.size):
+        ok = np.isfinite(E[:, j])
+        if ok.sum() >= 8:
+            c = np.linalg.lstsq(M[ok], E[ok, j], rcond=None)[0]
+            phase[j] = np.arctan2(c[1], c[0])
+    ok = np.isfinite(phase)
+    ph = np.unwrap(phase[ok])
+    k, b = np.polyfit(xs[ok], ph, 1)
+    return 2.0 * np.pi / abs(k), float(np.degrees(np.std(ph - (k * xs[ok] + b))))
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run", type=Path)
@@ -96,6 +123,9 @@ def main(argv=None) -> None:
     ap.add_argument("--x-min", type=float, default=0.5)
     ap.add_argument("--x-max", type=float, default=3.4)
     ap.add_argument("--plots", type=Path, help="directory for a profile plot")
+    ap.add_argument("--phase-slope", nargs=2, type=float, metavar=("T0", "T1"),
+                    help="also the wavelength from the phase slope of the first harmonic "
+                    "over t in [T0, T1] s (robust for steep or noisy surfaces)")
     ap.add_argument("--smooth", type=float, default=0.0,
                     help="running mean of the profile over this window (m) before the zero "
                     "crossings: removes the particle surface's dp-scale steps, which add "
@@ -125,6 +155,14 @@ def main(argv=None) -> None:
               f"{100 * (lam / lam_lin - 1):+.1f} % against linear theory")
     else:
         print("  wavelength: no profile with 3 zero crossings at t = 7.5-10 s")
+    if args.phase_slope:
+        t0, t1 = args.phase_slope
+        lam_p, res = phase_slope_wavelength(args.run, T, np.arange(args.x_min, args.x_max, 0.02),
+                                            t0, t1)
+        print(f"  wavelength (phase slope of the {1 / T:g}-Hz harmonic, x in [{args.x_min}, "
+              f"{args.x_max}] m, t = {t0:g}-{t1:g} s): {lam_p:.3f} m, "
+              f"{100 * (lam_p / lam_lin - 1):+.1f} % against linear theory (phase residual "
+              f"{res:.1f} deg RMS)")
     if args.reference:
         for t in TIMES:
             e1, e0 = surface(args.run, t, xs), surface(args.reference, t, xs)
