@@ -29,15 +29,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))   # this checkout's solvers/
-from common import read_csv  # noqa: E402
+from common import ZP, G, H, L, buchner_solver, read_csv  # noqa: E402
 
 from cosim import SolverDiverged  # noqa: E402
-from cosim.config import build_settings  # noqa: E402
-from solvers.mps import MPSSolver, Settings  # noqa: E402
-
-H, W, L, ZP = 0.6, 1.2, 3.22, 0.16
-WALL = 3.0   # wall height above the still water: the run-up jet on the right wall rises ~3 m
-G = 9.81
+from solvers.mps import MPSSolver  # noqa: E402
 
 
 def figures(ts: np.ndarray, ps: np.ndarray) -> dict:
@@ -58,12 +53,8 @@ def run(dp: float = 0.01, formulation: str = "lownoise", t_star_end: float = 5.6
     """Run the Buchner dam break; p* at P1 every 0.01 in t*. ``average``: each output is the
     time mean of the probe over the sub-steps since the last output (2.5 ms; a transducer
     integrates in time as over its face), else the value at the output time."""
-    s = build_settings(Settings, {
-        "dp": dp, "formulation": formulation,
-        "tank": {"length": L, "depth": H, "water_x1": W, "wall_height": WALL},
-        "probes": [[L, -H + ZP]], **(extra or {})})
-    m = MPSSolver(s)
-    m.initialize(0.0)
+    m = buchner_solver(dp, extra, formulation)
+    s = m.settings
     scale = math.sqrt(G / H)
     out_dt = 0.01 / scale
     ts, ps, pw = [], [], []

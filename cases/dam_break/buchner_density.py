@@ -21,12 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))   # this checkout's solvers/
-from cosim.config import build_settings  # noqa: E402
-from solvers.mps import MPSSolver, Settings  # noqa: E402
-from solvers.mps import _kernels as K  # noqa: E402
+from common import ZP, G, H, L, buchner_solver  # noqa: E402
 
-H, W, L, ZP, WALL, G = 0.6, 1.2, 3.22, 0.16, 3.0, 9.81
+from solvers.mps import _kernels as K  # noqa: E402
 
 
 def main() -> None:
@@ -37,11 +36,8 @@ def main() -> None:
                     "table")
     ap.add_argument("--set", default="{}", help="solver settings as JSON")
     a = ap.parse_args()
-    s = build_settings(Settings, {
-        "dp": a.dp, "tank": {"length": L, "depth": H, "water_x1": W, "wall_height": WALL},
-        "probes": [[L, -H + ZP]], **json.loads(a.set)})
-    m = MPSSolver(s)
-    m.initialize(0.0)
+    m = buchner_solver(a.dp, json.loads(a.set))
+    s = m.settings
     scale = math.sqrt(G / H)
     rgh = s.rho * G * H
     dp = s.dp

@@ -19,3 +19,26 @@ def read_csv(name: str) -> np.ndarray:
             continue
         rows.append([float(v) for v in line.split(",")])
     return np.array(rows)
+
+
+# The Buchner (2002) dam break: water column H x W against the left wall of a tank L long,
+# pressure sensor P1 on the right wall ZP above the floor; the walls stand WALL above the
+# still water (the run-up jet on the right wall rises ~3 m).
+H, W, L, ZP = 0.6, 1.2, 3.22, 0.16
+WALL = 3.0
+G = 9.81
+
+
+def buchner_solver(dp: float, extra: dict | None = None, formulation: str | None = None):
+    """An initialised MPS solver of the Buchner set-up with a probe at P1 (the callers put
+    this checkout's root on sys.path before importing this module)."""
+    from cosim.config import build_settings
+    from solvers.mps import MPSSolver, Settings
+
+    table = {"dp": dp, "tank": {"length": L, "depth": H, "water_x1": W, "wall_height": WALL},
+             "probes": [[L, -H + ZP]]}
+    if formulation is not None:
+        table["formulation"] = formulation
+    m = MPSSolver(build_settings(Settings, {**table, **(extra or {})}))
+    m.initialize(0.0)
+    return m
