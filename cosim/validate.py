@@ -46,7 +46,7 @@ VALIDATIONS: dict[str, tuple[str, list[str]]] = {
     ),
     "floating-box-still": (
         "floating box in still water (MPS): released at its Archimedes draft and 20 % deeper; "
-        "draft and roll over 5 s",
+        "draft and roll (dp 10 mm; (a) 5 s, (b) 10 s)",
         [str(ROOT / "cases/floating_box/still_water.py")],
     ),
     "floating-box-decay": (

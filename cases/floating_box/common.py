@@ -42,14 +42,22 @@ def box_dims(tab: dict) -> tuple[float, float, float]:
 
 
 def run(tab: dict, t_end: float, every: float = 0.02, verbose: bool = False,
-        snapshots: tuple[float, ...] = ()) -> dict:
+        snapshots: tuple[float, ...] = (), level_x: np.ndarray | None = None) -> dict:
     """Run the MPS solver with a body; return arrays of the series at every ``every`` s (plus
-    ``t``, ``wall`` seconds, ``steps``, and ``snap_<t>`` snapshots at the requested times)."""
+    ``t``, ``wall`` seconds, ``steps``, and ``snap_<t>`` snapshots at the requested times).
+    With ``level_x``, also ``level``: the mean free-surface elevation over those x (m, from
+    the solver's ``surface_elevation``: the top fluid particle of each column + dp/2)."""
     m = MPSSolver(build_settings(Settings, tab))
     m.initialize(0.0)
     rows = {"t": [0.0]}
+
+    def level() -> float:
+        return float(np.mean([m.surface_elevation(x) for x in level_x]))
+
     for k, v in m.series().items():
         rows[k] = [v]
+    if level_x is not None:
+        rows["level"] = [level()]
     out: dict = {}
     t0 = time.perf_counter()
     n_out = int(round(t_end / every))
@@ -59,6 +67,8 @@ def run(tab: dict, t_end: float, every: float = 0.02, verbose: bool = False,
         rows["t"].append(m.time)
         for k, v in s.items():
             rows.setdefault(k, []).append(v)
+        if level_x is not None:
+            rows["level"].append(level())
         if any(abs(m.time - ts) < 0.5 * every for ts in snapshots):
             out[f"snap_{m.time:.2f}"] = m.snapshot()
         if verbose and (i + 1) % max(1, int(round(0.5 / every))) == 0:
