@@ -59,6 +59,17 @@ class MatchingSettings:
         "mean of q_j + a_i (z_j - z_i); 'none': q_j as it is (the hydrostatic extrapolation "
         "of P alone: the head of the fluid ~1.7 dp above the row, +13-20 % for the 1.5 m wave "
         "at dp = 20 mm). Only with pressure = 'fluid'")
+    head_level: Literal["row", "line"] = param(
+        "row", doc="where the reported head is evaluated: 'row' at each matching particle's "
+        "current height z = -depth + zeta; 'line' on the fixed matching line z = -depth, where "
+        "the lower region's phi lives: q + a zeta, the head carried from the row to the line "
+        "with the same slope dq/dz = -a (a the row's vertical acceleration of the last "
+        "sub-step; with sample = 'mean' its mean over the coupling step). The row's head "
+        "differs from the line's by -zeta a, whose period mean omega^2 <zeta^2> is second "
+        "order like the kinetic head ke and largest where the row oscillates most (under the "
+        "plunger: +0.014 m^2/s^2 at x = 0 against +0.004 at x > 0.5 m, dp = 5 mm), so 'row' "
+        "hands the lower region a head biased high there and the row sinks "
+        "(cases/wave_channel/README.md, session 5)")
     row_velocity: Literal["hold", "ramp", "extrapolate"] = param(
         "hold", doc="the row's velocity over a coupling step from the u_z handed to it: "
         "'hold' that value over the whole step (its change falls in the first sub-step, an "

@@ -837,8 +837,9 @@ class MPSSolver(Solver):
             if ms.pressure == "fluid":  # the compiled twin of fluid_head, both heads at once
                 slope = (-self.match_az if ms.head_slope == "acceleration"
                          else np.zeros(pts.shape[0]))
-                return K.row_head(pts, fpos, fp, fv, self.kind, pairs[0], pairs[1], radius,
-                                  s.rho, s.g, np.ascontiguousarray(slope, dtype=float), q)
+                q, ke = K.row_head(pts, fpos, fp, fv, self.kind, pairs[0], pairs[1], radius,
+                                   s.rho, s.g, np.ascontiguousarray(slope, dtype=float), q)
+                return self._head_to_line(q), ke
         else:
             pairs = None
             fl = np.nonzero((self.kind == K.FLUID)
@@ -852,7 +853,14 @@ class MPSSolver(Solver):
         # the seed paper drops; a case adds it with combine ... ke = 1.0)
         ke = fluid_head(pts, fpos, 0.5 * np.sum(fv ** 2, axis=1), 1.0, 0.0, radius,
                         np.zeros(pts.shape[0]), pairs=pairs)
-        return q, ke
+        return self._head_to_line(q), ke
+
+    def _head_to_line(self, q: np.ndarray) -> np.ndarray:
+        """matching.head_level = 'line': the row's head carried from the row's height
+        -depth + zeta to the fixed line z = -depth with dq/dz = -a_row: q + a_row zeta."""
+        if self.settings.matching.head_level != "line":
+            return q
+        return q + self.match_az * self.match_dz
 
     def _near_row(self) -> np.ndarray:
         """Indices (< m) of the PPE rows whose number density counts a particle of the matching

@@ -141,3 +141,42 @@ def test_matching_head_from_the_verlet_list_equals_the_tree_search():
     assert np.abs(q_fast).max() > 1e-3 and np.abs(ke_fast).max() > 1e-5
     np.testing.assert_allclose(q_fast, q_tree, rtol=0, atol=1e-12)
     np.testing.assert_allclose(ke_fast, ke_tree, rtol=0, atol=1e-14)
+
+
+
+def _shaken_tank_head(level: str, amp: float) -> float:
+    """Period mean of the reported head q = P/rho + g z for a matching row, its end walls and
+    so the whole tank moved vertically as one body with zeta = amp sin(omega t)."""
+    s = build_settings(MPSSolver.Settings, {
+        "dp": 0.02, "dt_max": 0.001, "tank": {"length": 0.2, "depth": 0.15,
+                                              "bottom": "matching"},
+        "matching": {"head_level": level}})
+    m = MPSSolver(s)
+    m.initialize(0.0)
+    period, dt = 0.5, 0.004
+    w = 2 * np.pi / period
+    heads = []
+    for k in range(int(round(period / dt))):
+        m.match_uz = np.full(m.match_idx.size, amp * w * np.cos(w * (k + 0.5) * dt))
+        m.advance(dt)
+        itf = m.get_interface("matching")
+        heads.append(np.mean(itf["p"] / RHO + G * itf["z"]))
+    return float(np.mean(heads))
+
+
+
+def test_head_on_the_matching_line_of_a_vertically_shaken_tank():
+    """A rigidly shaken tank: P = rho (g + a)(zeta - z), so the head at the row (z = -d + zeta)
+    is a d + g zeta and on the fixed line z = -d it is (g + a) zeta + a d: the line's head
+    exceeds the row's by a zeta, period mean <a zeta> = -omega^2 Z^2 / 2 (-7.9e-3 m^2/s^2 for
+    Z = 10 mm, T = 0.5 s), the second-order bias that sinks the row under the plunger
+    (cases/wave_channel/README.md, session 5). matching.head_level = 'line' must add it, with
+    the row's acceleration sampled over the sub-steps (the held velocity's change is an
+    impulse in the first one); 'row' not. The dynamics are the same for both (the setting
+    only changes the reported head), so the MPS's own head bias at this dp (~ -0.05 m^2/s^2,
+    moving with the shaking by a few 1e-2) drops out of the difference. A flipped sign gives
+    +7.9e-3, the acceleration of the last sub-step only (zero with 'hold') 0."""
+    amp = 0.01
+    exact = -0.5 * (2 * np.pi / 0.5) ** 2 * amp ** 2
+    diff = _shaken_tank_head("line", amp) - _shaken_tank_head("row", amp)
+    assert abs(diff - exact) < 0.05 * abs(exact), (diff, exact)
