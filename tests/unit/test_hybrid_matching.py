@@ -143,7 +143,6 @@ def test_matching_head_from_the_verlet_list_equals_the_tree_search():
     np.testing.assert_allclose(ke_fast, ke_tree, rtol=0, atol=1e-14)
 
 
-
 def _shaken_tank_head(level: str, amp: float) -> float:
     """Period mean of the reported head q = P/rho + g z for a matching row, its end walls and
     so the whole tank moved vertically as one body with zeta = amp sin(omega t)."""
@@ -162,7 +161,6 @@ def _shaken_tank_head(level: str, amp: float) -> float:
         itf = m.get_interface("matching")
         heads.append(np.mean(itf["p"] / RHO + G * itf["z"]))
     return float(np.mean(heads))
-
 
 
 def test_head_on_the_matching_line_of_a_vertically_shaken_tank():
