@@ -584,7 +584,17 @@ class MPSSolver(Solver):
                            "extrapolate": (u_new, u_new - u_old)}[mode]
         try:
             while self.time < t_end - 1e-12 * max(1.0, abs(t_end)):
-                h = min(self.max_stable_dt(), t_end - self.time)
+                # what is left of the step in equal parts no longer than the stable step:
+                # min(stable, left) alone would end a Courant-limited step with a sliver
+                # (0.01-0.1 of a sub-step at dp 5 mm), whose density term (pressure ~ 1/dt^2)
+                # kicks the fluid by ~1/dt and whose solve takes twice the CG iterations. Where
+                # the stable step goes into what is left a whole number of times (dt_max
+                # dividing the coupling step) the sub-steps are min(stable, left) as before,
+                # bit for bit
+                left = t_end - self.time
+                stable = self.max_stable_dt()
+                n = math.ceil(left / stable * (1.0 - 1e-9))
+                h = min(stable, left) if n * stable <= left * (1.0 + 1e-9) else left / n
                 if matching:
                     self.match_uz_step = base + slope * ((self.time + 0.5 * h - t0) / dt)
                 self._step(h)
@@ -964,8 +974,10 @@ class MPSSolver(Solver):
         cnt = (stop - start).astype(np.int64)
         off = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
         nb = np.asarray(ix)[np.repeat(start, cnt) + off].astype(np.int64)
-        near = np.concatenate([nb[nb < self.m], mem[mem < self.m]])
-        return np.unique(near)
+        near = np.zeros(self.m, bool)   # a mask, not np.unique: no sort every sub-step
+        near[nb[nb < self.m]] = True
+        near[mem[mem < self.m]] = True
+        return np.flatnonzero(near)
 
     def _matching_pairs(self) -> tuple[np.ndarray, np.ndarray]:
         """(row index, particle index) of the fluid particles in the Verlet list of each

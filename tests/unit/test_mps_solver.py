@@ -192,3 +192,24 @@ def test_every_mps_case_file_holds_valid_settings():
                 build_settings(Settings, table)
                 n += 1
     assert n >= 10
+
+
+def test_a_step_longer_than_the_stable_one_is_split_in_equal_sub_steps():
+    # 2.5 stable steps -> three sub-steps of 5/6 ms, not 1 + 1 + 0.5 ms: a short last sub-step
+    # kicks the fluid through the density term (its pressure goes as 1/dt^2)
+    m = make({"dt_max": 0.001})
+    sizes = []
+    step = m._step
+
+    def spy(h):
+        sizes.append(h)
+        step(h)
+
+    m._step = spy
+    m.advance(0.0025)
+    assert len(sizes) == 3
+    np.testing.assert_allclose(sizes, 0.0025 / 3, rtol=1e-12)
+    assert m.time == pytest.approx(0.0025, abs=1e-15)
+    sizes.clear()
+    m.advance(0.001)   # exactly one stable step: one sub-step
+    assert sizes == [pytest.approx(0.001, rel=1e-12)]
