@@ -62,6 +62,10 @@ def _write(f: h5py.File, h5path: Path, xdmf_path: str | Path | None) -> Path:
         off = s["offset"][:]
         total = int(off[len(times)]) if len(times) else 0
         names = [k for k in s if k not in ("time", "offset", "points")]
+        # each dataset's type looked up once, not once per snapshot: h5py's lookups made the
+        # sidecar's rewrite at every output grow to ~60 ms by 20 snapshots (quadratic in a run)
+        types = {k: ("Int" if s[k].dtype.kind in "iub" else "Float", s[k].dtype.itemsize)
+                 for k in names}
         parts.append(
             f'<Grid Name={quoteattr(solver)} GridType="Collection" CollectionType="Temporal">'
         )
@@ -76,7 +80,7 @@ def _write(f: h5py.File, h5path: Path, xdmf_path: str | Path | None) -> Path:
             )
             parts.append("</Geometry>")
             for k in names:
-                kind = "Int" if s[k].dtype.kind in "iub" else "Float"
+                kind, size = types[k]
                 parts.append(
                     f'<Attribute Name={quoteattr(k)} AttributeType="Scalar" Center="Node">'
                 )
@@ -89,7 +93,7 @@ def _write(f: h5py.File, h5path: Path, xdmf_path: str | Path | None) -> Path:
                         1,
                         total,
                         kind,
-                        s[k].dtype.itemsize,
+                        size,
                     )
                 )
                 parts.append("</Attribute>")
