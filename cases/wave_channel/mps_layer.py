@@ -260,6 +260,18 @@ def _fit(t: np.ndarray, y: np.ndarray, om: float, t0: float, om_free: float | No
     return float(np.hypot(c[0], c[1])), float(np.degrees(np.arctan2(c[1], c[0])))
 
 
+def fit_frequency(r: dict, t0: float = 0.25, key: str = "eta") -> float:
+    """Frequency w of the least-squares fit A sin(w t) + B cos(w t) + C to r[key] over
+    t >= t0, started from the exact omega (cases/wave_channel/README.md, session 7)."""
+    from scipy.optimize import curve_fit
+
+    s = r["t"] >= t0
+    y = r[key][s]
+    p, _ = curve_fit(lambda t, A, B, w, C: A * np.sin(w * t) + B * np.cos(w * t) + C,
+                     r["t"][s], y, p0=[np.abs(y).max(), 0.0, r["omega"], 0.0])
+    return float(p[2])
+
+
 def report(r: dict, t0: float = 0.25) -> dict:
     om, a = r["omega"], r["a"]
     # the layer's own free mode (sloshing over the row at rest), which the MPS's errors excite
@@ -331,6 +343,9 @@ def main(argv=None) -> int:
     ap.add_argument("--set", nargs="*", default=[], help="MPS settings overrides key=value")
     ap.add_argument("--kinematic", action="store_true", help="only the number density of "
                     "the lattice displaced by the exact wave, per layer (no run)")
+    ap.add_argument("--fit-frequency", action="store_true", help="also fit the frequency "
+                    "of the surface's mode (A sin(w t) + B cos(w t) + C over t >= t-fit, w "
+                    "free): with --full-depth the MPS's own free-wave frequency")
     args = ap.parse_args(argv)
     ov = {}
     for kv in args.set:
@@ -353,6 +368,10 @@ def main(argv=None) -> int:
         if args.amplitude == 0:
             continue
         res = report(r, args.t_fit)
+        if args.fit_frequency:
+            w = fit_frequency(r, args.t_fit)
+            print(f"  surface mode frequency {w:.4f}/s against the exact {r['omega']:.4f}/s "
+                  f"({100 * (w / r['omega'] - 1):+.2f} %)")
         print(f"L = wavelength {L} m, k = {r['k']:.4f}/m, omega = {r['omega']:.4f}/s, "
               f"dp = {r['dp']}, a = {r['a']} m, fit over t >= {args.t_fit} s, "
               f"wall {r['wall']:.0f} s")

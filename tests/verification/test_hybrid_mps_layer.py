@@ -31,6 +31,7 @@ second test checks. Each run ~10 s.
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "cases" / "wave_channel"))
@@ -116,3 +117,15 @@ def test_head_over_response_drops_without_the_density_term_next_to_the_row():
     assert 0.97 < amp < 1.08 and abs(ph) < 10.0, f"head {amp:.3f}, {ph:+.1f} deg"
     amp1, _ = head(1.0)
     assert amp1 > 1.09, f"with the density term next to the row: head {amp1:.3f}"
+
+
+def test_fit_frequency_recovers_the_frequency_of_a_decaying_offset_series():
+    """``mps_layer.fit_frequency`` (the free-wave frequency of ``--full-depth --fit-frequency``,
+    README "Session 7"): a sine 1.2 % faster than the exact omega, with an offset and a slow
+    decay, is fitted to within 0.05 % of its frequency (no simulation)."""
+    om = 8.9738
+    t = np.arange(0.001, 3.0001, 0.001)
+    w = 1.012 * om
+    eta = 0.015 * np.exp(-0.05 * t) * np.sin(w * t + 0.1) + 2e-4
+    r = {"t": t, "eta": eta, "omega": om}
+    assert abs(mps_layer.fit_frequency(r, 0.25) / w - 1.0) < 5e-4
