@@ -38,7 +38,9 @@ def full_depth_variant(hybrid: dict) -> dict:
     return full
 
 
-def run(data: dict, xs: np.ndarray) -> tuple[float, np.ndarray, str]:
+def run(data: dict, xs: np.ndarray) -> tuple[float, np.ndarray, str, str]:
+    """Wall time, surface profile at xs, status, and a line of the particle solver's sub-steps,
+    particles and CPU time per sub-step by stage."""
     case = case_from_dict(data, "benchmark")
     cpl = case.build()
     cpl.initialize(0.0)
@@ -51,7 +53,11 @@ def run(data: dict, xs: np.ndarray) -> tuple[float, np.ndarray, str]:
     except Exception as exc:      # a diverged run is reported, not hidden
         status = f"stopped: {exc}"
     wall = time.perf_counter() - t0
-    return wall, np.array([up.surface_elevation(x) for x in xs]), status
+    n = max(up.step_count, 1)
+    stages = ", ".join(f"{k} {1e3 * v / n:.1f}" for k, v in up.cpu_timings.items())
+    detail = (f"{up.step_count} sub-steps, {up.pos.shape[0]} particles ({up.m} unknowns); "
+              f"CPU ms per sub-step: {stages}")
+    return wall, np.array([up.surface_elevation(x) for x in xs]), status, detail
 
 
 def main(argv=None) -> None:
@@ -64,14 +70,16 @@ def main(argv=None) -> None:
     full = full_depth_variant(hyb)
     depth = full["solvers"]["upper"]["tank"]["depth"]
     xs = np.arange(0.3, 3.4, 0.01)
-    w_full, e_full, s_full = run(full, xs)
-    w_hyb, e_hyb, s_hyb = run(hyb, xs)
+    w_full, e_full, s_full, d_full = run(full, xs)
+    w_hyb, e_hyb, s_hyb, d_hyb = run(hyb, xs)
     height = float(np.nanmax(e_full) - np.nanmin(e_full))
     ok = np.isfinite(e_full) & np.isfinite(e_hyb)
     rms = float(np.sqrt(np.mean((e_hyb[ok] - e_full[ok]) ** 2)))
     print(f"{args.case}, t_end = {args.t_end} s")
     print(f"  MPS full depth ({depth} m): {w_full:.1f} s wall, {s_full}")
+    print(f"    {d_full}")
     print(f"  hybrid:                 {w_hyb:.1f} s wall, {s_hyb}")
+    print(f"    {d_hyb}")
     print(f"  wall-time ratio full/hybrid {w_full / w_hyb:.2f}")
     print(f"  surface RMS difference {1e3 * rms:.1f} mm = {100 * rms / height:.0f} % of the "
           f"full-depth run's height {1e3 * height:.1f} mm at t = {args.t_end} s")
