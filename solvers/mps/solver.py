@@ -868,7 +868,8 @@ class MPSSolver(Solver):
         d = self.settings.damping
         if d.x_end <= d.x_start or d.strength == 0:
             return
-        fl = np.nonzero(self.kind == K.FLUID)[0]
+        # only the fluid inside the zone (outside it the factor is 1: the same bits)
+        fl = np.flatnonzero((self.pos[:, 0] > d.x_start) & (self.kind == K.FLUID))
         x = self.pos[fl, 0]
         xr = np.clip((x - d.x_start) / (d.x_end - d.x_start), 0.0, 1.0)
         f = np.maximum(0.0, 1.0 - dt * d.strength * xr * xr)
