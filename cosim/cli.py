@@ -16,9 +16,11 @@ from pathlib import Path
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
 
-def _env_threads() -> int | None:
-    for key in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-                "MKL_NUM_THREADS"):
+def _env_threads(keys: tuple[str, ...] = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS",
+                                         "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+                 ) -> int | None:
+    """The first positive thread count among the environment variables ``keys``."""
+    for key in keys:
         try:
             n = int(os.environ.get(key, ""))
         except ValueError:
@@ -37,9 +39,13 @@ def _pin_threads(threads: int | None, ranks: int) -> int:
     Oversubscribed BLAS made a CG solve 15x slower on a 2-core machine. Without ``threads``
     a thread count already in the environment (NUMBA_NUM_THREADS, then OMP/OPENBLAS/MKL) is
     kept for the BLAS pools too (before 2026-12-16 they were set to cores / ranks regardless:
-    ``OPENBLAS_NUM_THREADS=1 cosim run`` ran OpenBLAS on 2 threads).
+    ``OPENBLAS_NUM_THREADS=1 cosim run`` ran OpenBLAS on 2 threads), a BLAS count in the
+    environment first: ``NUMBA_NUM_THREADS=2 OPENBLAS_NUM_THREADS=1 cosim run`` runs numba on 2
+    threads and BLAS on 1 (before 2026-12-18 the pools loaded by numpy were raised to 2).
     """
-    n = threads or _env_threads() or max(1, (os.cpu_count() or 1) // max(ranks, 1))
+    blas_env = _env_threads(("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"))
+    n = (threads or blas_env or _env_threads()
+         or max(1, (os.cpu_count() or 1) // max(ranks, 1)))
     for key in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         if threads or key not in os.environ:
             os.environ[key] = str(n)

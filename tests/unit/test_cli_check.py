@@ -153,3 +153,27 @@ def test_run_gives_numba_one_thread_unless_asked(monkeypatch):
     finally:
         if blas_before is not None:
             threadpool_limits(limits=blas_before, user_api="blas")
+
+
+def test_run_keeps_a_blas_count_of_the_environment_beside_numbas(monkeypatch):
+    """``NUMBA_NUM_THREADS=2 OPENBLAS_NUM_THREADS=1 cosim run``: numba on 2, BLAS on 1 (the
+    pools numpy loaded were raised to numba's 2 before)."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from cosim.cli import _pin_threads
+
+    blas_before = max((p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"),
+                      default=None)
+    for key in ("OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        monkeypatch.setenv(key, "0")     # so that the undo removes what _pin_threads writes
+        monkeypatch.delenv(key)
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "2")
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
+    try:
+        assert _pin_threads(None, 1) == 1
+        assert os.environ["NUMBA_NUM_THREADS"] == "2"
+        assert os.environ["OMP_NUM_THREADS"] == "1"
+        assert all(p["num_threads"] == 1 for p in threadpool_info() if p["user_api"] == "blas")
+    finally:
+        if blas_before is not None:
+            threadpool_limits(limits=blas_before, user_api="blas")
