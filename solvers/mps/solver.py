@@ -583,7 +583,8 @@ class MPSSolver(Solver):
             base, slope = {"hold": (u_new, 0.0 * u_new), "ramp": (u_old, u_new - u_old),
                            "extrapolate": (u_new, u_new - u_old)}[mode]
         try:
-            while self.time < t_end - 1e-12 * max(1.0, abs(t_end)):
+            tol = 1e-12 * max(1.0, abs(t_end))   # what counts as the end of the step
+            while self.time < t_end - tol:
                 # what is left of the step in equal parts no longer than the stable step:
                 # min(stable, left) alone would end a Courant-limited step with a sliver
                 # (0.01-0.1 of a sub-step at dp 5 mm), whose density term (pressure ~ 1/dt^2)
@@ -595,6 +596,8 @@ class MPSSolver(Solver):
                 stable = self.max_stable_dt()
                 n = math.ceil(left / stable * (1.0 - 1e-9))
                 h = min(stable, left) if n * stable <= left * (1.0 + 1e-9) else left / n
+                if left - h < 1e-9 * left and left - h >= tol:
+                    h = left   # a stable step a hair short of what is left: no 1e-12 s sliver
                 if matching:
                     self.match_uz_step = base + slope * ((self.time + 0.5 * h - t0) / dt)
                 self._step(h)

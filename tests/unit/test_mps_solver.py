@@ -213,3 +213,18 @@ def test_a_step_longer_than_the_stable_one_is_split_in_equal_sub_steps():
     sizes.clear()
     m.advance(0.001)   # exactly one stable step: one sub-step
     assert sizes == [pytest.approx(0.001, rel=1e-12)]
+
+
+def test_a_stable_step_a_hair_short_of_the_step_leaves_no_sliver():
+    m = make({"dt_max": 0.002})
+    sizes = []
+    step = m._step
+
+    def spy(h):
+        sizes.append(h)
+        step(h)
+
+    m._step = spy
+    m.max_stable_dt = lambda: 0.002 * (1.0 - 9e-10)   # 1.8e-12 s short: above the end test
+    m.advance(0.002)
+    assert sizes == [pytest.approx(0.002, rel=1e-15)]
