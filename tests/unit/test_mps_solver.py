@@ -194,10 +194,8 @@ def test_every_mps_case_file_holds_valid_settings():
     assert n >= 10
 
 
-def test_a_step_longer_than_the_stable_one_is_split_in_equal_sub_steps():
-    # 2.5 stable steps -> three sub-steps of 5/6 ms, not 1 + 1 + 0.5 ms: a short last sub-step
-    # kicks the fluid through the density term (its pressure goes as 1/dt^2)
-    m = make({"dt_max": 0.001})
+def _record_sub_steps(m) -> list:
+    """The sizes of the sub-steps ``m`` takes from now on, in a list that fills as it goes."""
     sizes = []
     step = m._step
 
@@ -206,6 +204,14 @@ def test_a_step_longer_than_the_stable_one_is_split_in_equal_sub_steps():
         step(h)
 
     m._step = spy
+    return sizes
+
+
+def test_a_step_longer_than_the_stable_one_is_split_in_equal_sub_steps():
+    # 2.5 stable steps -> three sub-steps of 5/6 ms, not 1 + 1 + 0.5 ms: a short last sub-step
+    # kicks the fluid through the density term (its pressure goes as 1/dt^2)
+    m = make({"dt_max": 0.001})
+    sizes = _record_sub_steps(m)
     m.advance(0.0025)
     assert len(sizes) == 3
     np.testing.assert_allclose(sizes, 0.0025 / 3, rtol=1e-12)
@@ -217,14 +223,7 @@ def test_a_step_longer_than_the_stable_one_is_split_in_equal_sub_steps():
 
 def test_a_stable_step_a_hair_short_of_the_step_leaves_no_sliver():
     m = make({"dt_max": 0.002})
-    sizes = []
-    step = m._step
-
-    def spy(h):
-        sizes.append(h)
-        step(h)
-
-    m._step = spy
+    sizes = _record_sub_steps(m)
     m.max_stable_dt = lambda: 0.002 * (1.0 - 9e-10)   # 1.8e-12 s short: above the end test
     m.advance(0.002)
     assert sizes == [pytest.approx(0.002, rel=1e-15)]
