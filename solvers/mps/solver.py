@@ -595,9 +595,12 @@ class MPSSolver(Solver):
                 left = t_end - self.time
                 stable = self.max_stable_dt()
                 n = math.ceil(left / stable * (1.0 - 1e-9))
-                h = min(stable, left) if n * stable <= left * (1.0 + 1e-9) else left / n
-                if left - h < 1e-9 * left and left - h >= tol:
-                    h = left   # a stable step a hair short of what is left: no 1e-12 s sliver
+                if n == 1:   # the rest in one (a stable step a hair short: no 1e-12 s sliver)
+                    h = min(stable, left) if left - stable < tol else left
+                elif n * stable <= left * (1.0 + 1e-9):
+                    h = stable
+                else:
+                    h = left / n
                 if matching:
                     self.match_uz_step = base + slope * ((self.time + 0.5 * h - t0) / dt)
                 self._step(h)
