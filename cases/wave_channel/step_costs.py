@@ -1,0 +1,83 @@
+"""Cost of a hybrid's sub-steps from one state: run a case to ``--t0`` once, then for each
+variant time ``--steps`` coupling steps from that same state and print the sub-steps, Verlet-list
+rebuilds, wall and CPU ms per sub-step, and CPU ms per sub-step by stage (cases/wave_channel/
+README.md, "Session 7: case (b)'s speed").
+
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=2 \\
+        python cases/wave_channel/step_costs.py cases/wave_channel/case_b.toml \\
+        --t0 2.4 --steps 150 skin=0.3 skin=1.0 threads=1 threads=2
+
+Variants: ``skin=S`` (the MPS Verlet skin in dp; it changes no result, only the cost) and
+``threads=N`` (numba threads; at most NUMBA_NUM_THREADS). The exchange's own state (time
+integral, filters) is not rolled back between variants, so they start from the same particles
+but not the same phi: compare costs, not results.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import dataclasses
+import math
+import time
+import tomllib
+from pathlib import Path
+
+import numba
+
+from cosim.case import case_from_dict
+
+
+def _set_skin(up, skin: float) -> None:
+    """Give the MPS solver ``up`` a new Verlet skin (the cell grid follows it)."""
+    up.settings = dataclasses.replace(up.settings, skin=skin)
+    up.rc = up.re_lap + skin * up.settings.dp
+    up.cell = up.rc
+    up.ncx = int(math.ceil((up.box[1] - up.box[0]) / up.cell)) + 1
+    up.ncz = int(math.ceil((up.box[3] - up.box[2]) / up.cell)) + 1
+    up._nl = None
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("case", type=Path)
+    ap.add_argument("--t0", type=float, default=2.4, help="time of the common state, s")
+    ap.add_argument("--steps", type=int, default=150, help="coupling steps per variant")
+    ap.add_argument("variants", nargs="+", help="skin=S or threads=N")
+    args = ap.parse_args(argv)
+    for v in args.variants:
+        key, _, val = v.partition("=")
+        if key not in ("skin", "threads") or not val:
+            ap.error(f"variant {v!r}: use skin=S or threads=N")
+    data = tomllib.loads(args.case.read_text())
+    data["case"]["t_end"] = args.t0 + args.steps * data["case"]["dt"] + 1.0
+    case = case_from_dict(data, str(args.case))
+    cpl = case.build()
+    cpl.initialize(0.0)
+    up, lo = cpl.solvers["upper"], cpl.solvers["lower"]
+    skin0 = up.settings.skin
+    numba.set_num_threads(1)
+    for _ in range(int(round(args.t0 / case.case.dt))):
+        cpl.advance(case.case.dt)
+    st_up, st_lo = copy.deepcopy(up.save_state()), copy.deepcopy(lo.save_state())
+    for v in args.variants:
+        key, _, val = v.partition("=")
+        up.restore_state(copy.deepcopy(st_up))
+        lo.restore_state(copy.deepcopy(st_lo))
+        _set_skin(up, float(val) if key == "skin" else skin0)
+        numba.set_num_threads(int(val) if key == "threads" else 1)
+        up.timings, up.cpu_timings = {}, {}
+        r0, s0 = up.rebuilds, up.step_count
+        w0, c0 = time.perf_counter(), time.process_time()
+        for _ in range(args.steps):
+            cpl.advance(case.case.dt)
+        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+        ns = max(up.step_count - s0, 1)
+        stages = ", ".join(f"{k} {1e3 * x / ns:.1f}" for k, x in up.cpu_timings.items())
+        print(f"{v}: {ns} sub-steps, {up.rebuilds - r0} list rebuilds, wall {1e3 * wall / ns:.1f}"
+              f" ms / sub-step, CPU {1e3 * cpu / ns:.1f}; by stage (CPU ms): {stages}",
+              flush=True)
+
+
+if __name__ == "__main__":
+    main()
