@@ -714,7 +714,202 @@ def _restrict(ip, ix, dat, x, b, p_ip, p_ix, p_dat, bc):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def amg_vcycle(f_ip, f_ix, f_dat, f_invd, hierarchy, rhs, out, xw, bw):
+def block_partition(ip, ix, nb):
+    """Rows of a CSR matrix in ``nb`` blocks of about equal size along the matrix graph: the
+    rows in breadth-first order from a pseudo-peripheral row (the far end of a first search
+    from row 0; in a long wave channel, from one end wall), cut into ``nb`` consecutive runs.
+    Rows the search does not reach (free-surface identity rows, detached clusters) follow in
+    index order. Deterministic: a function of the sparsity pattern only.
+
+    Returns (n,) int64, the block of each row (all 0 for ``nb`` = 1).
+    """
+    n = ip.shape[0] - 1
+    blk = np.zeros(n, np.int64)
+    if nb <= 1 or n == 0:
+        return blk
+    order = np.empty(n, np.int64)
+    seen = np.zeros(n, np.bool_)
+    start = 0
+    for sweep in range(2):
+        seen[:] = False
+        head = 0
+        tail = 0
+        seen[start] = True
+        order[tail] = start
+        tail += 1
+        while head < tail:
+            i = order[head]
+            head += 1
+            for q in range(ip[i], ip[i + 1]):
+                j = np.int64(ix[q])
+                if not seen[j]:
+                    seen[j] = True
+                    order[tail] = j
+                    tail += 1
+        if sweep == 0:
+            start = order[tail - 1]
+    for i in range(n):
+        if not seen[i]:
+            order[tail] = i
+            tail += 1
+    for k in range(n):
+        blk[order[k]] = k * nb // n
+    return blk
+
+
+@numba.njit(cache=True, error_model="numpy", parallel=True)
+def split_blocks(ip, ix, dat, blk, nb):
+    """The finest operator cut along a row partition for the block Gauss-Seidel sweep: the
+    rows of each block in increasing order (``rows[bptr[c]:bptr[c+1]]``), and the entries of
+    row ``rows[k]`` stored at ``[rp[k], rp[k+1])`` in that order (a block's rows lie together
+    in memory), those that couple to other blocks first (``[rp[k], rm[k])``), then the
+    block's own (``[rm[k], rp[k+1])``), each part in the row's own entry order. Index arrays
+    unsigned, as elsewhere (no negative-index test in the sweep's gathers)."""
+    n = ip.shape[0] - 1
+    one = np.uint64(1)
+    bptr = np.zeros(nb + 1, np.uint64)
+    for i in range(n):
+        bptr[blk[i] + 1] += one
+    for c in range(nb):
+        bptr[c + 1] += bptr[c]
+    rows = np.empty(n, np.uint32)
+    fill = bptr[:nb].copy()
+    for i in range(n):
+        rows[fill[blk[i]]] = i
+        fill[blk[i]] += one
+    rp = np.zeros(n + 1, np.uint64)
+    for k in range(n):
+        i = rows[k]
+        rp[k + 1] = rp[k] + (ip[i + 1] - ip[i])
+    rm = np.empty(n, np.uint64)
+    cols = np.empty(rp[n], np.uint32)
+    vals = np.empty(rp[n])
+    for k in numba.prange(n):
+        i = rows[k]
+        o = rp[k]
+        for q in range(ip[i], ip[i + 1]):
+            if blk[ix[q]] != blk[i]:
+                cols[o] = ix[q]
+                vals[o] = dat[q]
+                o += one
+        rm[k] = o
+        for q in range(ip[i], ip[i + 1]):
+            if blk[ix[q]] == blk[i]:
+                cols[o] = ix[q]
+                vals[o] = dat[q]
+                o += one
+    return rows, bptr, rp, rm, cols, vals
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _gs_block(rows, lo, hi, rp, rm, cols, vals, invd, x, b, forward, xold):
+    """The sweep of :func:`_gs_blocks` over one block, rows ``rows[lo:hi]``."""
+    for t in range(hi - lo):
+        k = lo + t if forward else hi - np.uint64(1) - t
+        i = rows[k]
+        s = 0.0
+        for q in range(rp[k], rm[k]):
+            s += vals[q] * xold[cols[q]]
+        for q in range(rm[k], rp[k + 1]):
+            s += vals[q] * x[cols[q]]
+        x[i] += (b[i] - s) * invd[i]
+
+
+@numba.njit(cache=True, error_model="numpy", parallel=True)
+def _gs_blocks(part, invd, x, b, forward, xold):
+    """One block ("hybrid") Gauss-Seidel sweep on the finest level: within each block of
+    ``part`` (:func:`split_blocks`) a Gauss-Seidel sweep over its rows, forward or backward;
+    the entries that couple to other blocks use the values from before the sweep (Jacobi
+    between blocks), so the blocks run in parallel and the result does not depend on the
+    number of threads."""
+    rows, bptr, rp, rm, cols, vals = part
+    nb = bptr.shape[0] - 1
+    for i in numba.prange(x.shape[0]):
+        xold[i] = x[i]
+    for c in numba.prange(nb):
+        _gs_block(rows, bptr[c], bptr[c + 1], rp, rm, cols, vals, invd, x, b, forward, xold)
+
+
+@numba.njit(cache=True, error_model="numpy", parallel=True)
+def _spmv_par(ip, ix, dat, x, out, add=False):
+    """:func:`_spmv` with the rows in parallel (each row's sum in the same order: the same
+    bits whatever the number of threads)."""
+    for i in numba.prange(out.shape[0]):
+        s = 0.0
+        for q in range(ip[i], ip[i + 1]):
+            s += dat[q] * x[ix[q]]
+        if add:
+            out[i] += s
+        else:
+            out[i] = s
+
+
+@numba.njit(cache=True, error_model="numpy", parallel=True)
+def _restrict_chunks(ip, ix, dat, x, b, p_ip, p_ix, p_dat, bc, nch, work):
+    """:func:`_restrict` over ``nch`` chunks of rows in parallel, each scattering into its
+    own part of ``work`` (nch * len(bc)), summed in chunk order (one chunk: bit for bit
+    :func:`_restrict`)."""
+    n = x.shape[0]
+    nc = bc.shape[0]
+    for c in numba.prange(nch):
+        acc = work[c * nc:(c + 1) * nc]
+        acc[:] = 0.0
+        for i in range(c * n // nch, (c + 1) * n // nch):
+            t = b[i]
+            for u in range(ip[i], ip[i + 1]):
+                t -= dat[u] * x[ix[u]]
+            for q in range(p_ip[i], p_ip[i + 1]):
+                acc[p_ix[q]] += p_dat[q] * t
+    bc[:] = 0.0
+    for c in range(nch):
+        for k in range(nc):
+            bc[k] += work[c * nc + k]
+
+
+@numba.njit(cache=True, error_model="numpy", parallel=True)
+def _dot_chunks(x, y, nch):
+    """``x . y`` as the sum, in chunk order, of ``nch`` partial sums over consecutive chunks
+    (one chunk: the plain sum in index order; the result never depends on the threads)."""
+    n = x.shape[0]
+    part = np.zeros(nch)
+    for c in numba.prange(nch):
+        s = 0.0
+        for i in range(c * n // nch, (c + 1) * n // nch):
+            s += x[i] * y[i]
+        part[c] = s
+    t = 0.0
+    for c in range(nch):
+        t += part[c]
+    return t
+
+
+@numba.njit(cache=True, error_model="numpy", parallel=True)
+def _axpy_norm_chunks(x, p, r, q, alpha, nch):
+    """``x += alpha p``, ``r -= alpha q`` and ``|r|^2`` (chunked as :func:`_dot_chunks`)."""
+    n = x.shape[0]
+    part = np.zeros(nch)
+    for c in numba.prange(nch):
+        s = 0.0
+        for i in range(c * n // nch, (c + 1) * n // nch):
+            x[i] += alpha * p[i]
+            r[i] -= alpha * q[i]
+            s += r[i] * r[i]
+        part[c] = s
+    t = 0.0
+    for c in range(nch):
+        t += part[c]
+    return t
+
+
+def trivial_part(n):
+    """The one-block ``part`` of :func:`amg_vcycle` for n rows: the plain sweep on the
+    operator itself (nothing is copied)."""
+    return (np.arange(n, dtype=np.uint32), np.array([0, n], np.uint64), np.zeros(1, np.uint64),
+            np.zeros(1, np.uint64), np.zeros(0, np.uint32), np.zeros(0))
+
+
+@numba.njit(cache=True, error_model="numpy", parallel=True)
+def amg_vcycle(f_ip, f_ix, f_dat, f_invd, hierarchy, rhs, out, xw, bw, part, work):
     """One V-cycle of the multigrid preconditioner, ``out = M^-1 rhs``, zero initial guess.
 
     On every level but the coarsest: symmetric Gauss-Seidel (a forward then a backward
@@ -724,12 +919,20 @@ def amg_vcycle(f_ip, f_ix, f_dat, f_invd, hierarchy, rhs, out, xw, bw):
     pyamg's smoothed-aggregation solver; Vanek, Mandel & Brezina 1996). The finest operator
     is ``(f_ip, f_ix, f_dat)`` (uint32 index arrays) with inverse diagonal ``f_invd``; ``xw``,
     ``bw`` are work vectors of the total length of all levels.
+
+    The finest level runs on the blocks of ``part`` (:func:`split_blocks`; one block,
+    :func:`trivial_part`: the plain sweep): block Gauss-Seidel in parallel (its forward and
+    backward sweeps are still adjoint, so M stays symmetric), the residual and the
+    prolongation by rows in parallel; ``work`` holds nb * n_1 values. The coarser levels are
+    small and run on one thread.
     """
     lev, a_ip, a_ix, a_dat, invd, p_ip, p_ix, p_dat, cinv = hierarchy
     nl = lev.shape[0]
     n0 = lev[0, 0]
+    nch = part[1].shape[0] - 1
     xw[:] = 0.0
     bw[:n0] = rhs
+    xold = np.empty(n0 if nch > 1 else 0)
     for lv in range(nl - 1):
         n = lev[lv, 0]
         vo = lev[lv, 1]
@@ -739,10 +942,15 @@ def amg_vcycle(f_ip, f_ix, f_dat, f_invd, hierarchy, rhs, out, xw, bw):
         x = xw[vo:vo + n]
         b = bw[vo:vo + n]
         pip = p_ip[po:po + n + 1]
-        if lv == 0:
+        if lv == 0 and nch == 1:
             _gs(f_ip, f_ix, f_dat, f_invd, x, b, True)
             _gs(f_ip, f_ix, f_dat, f_invd, x, b, False)
             _restrict(f_ip, f_ix, f_dat, x, b, pip, p_ix, p_dat, bw[vc:vc + nc])
+        elif lv == 0:
+            _gs_blocks(part, f_invd, x, b, True, xold)
+            _gs_blocks(part, f_invd, x, b, False, xold)
+            _restrict_chunks(f_ip, f_ix, f_dat, x, b, pip, p_ix, p_dat, bw[vc:vc + nc], nch,
+                             work)
         else:
             ip = a_ip[lev[lv, 2]:lev[lv, 2] + n + 1]
             dv = invd[vo:vo + n]
@@ -764,11 +972,16 @@ def amg_vcycle(f_ip, f_ix, f_dat, f_invd, hierarchy, rhs, out, xw, bw):
         po = lev[lv, 3]
         x = xw[vo:vo + n]
         b = bw[vo:vo + n]
-        _spmv(p_ip[po:po + n + 1], p_ix, p_dat, xw[vc:vc + nc], x, True)
-        if lv == 0:
+        if lv == 0 and nch == 1:
+            _spmv(p_ip[po:po + n + 1], p_ix, p_dat, xw[vc:vc + nc], x, True)
             _gs(f_ip, f_ix, f_dat, f_invd, x, b, True)
             _gs(f_ip, f_ix, f_dat, f_invd, x, b, False)
+        elif lv == 0:
+            _spmv_par(p_ip[po:po + n + 1], p_ix, p_dat, xw[vc:vc + nc], x, True)
+            _gs_blocks(part, f_invd, x, b, True, xold)
+            _gs_blocks(part, f_invd, x, b, False, xold)
         else:
+            _spmv(p_ip[po:po + n + 1], p_ix, p_dat, xw[vc:vc + nc], x, True)
             ip = a_ip[lev[lv, 2]:lev[lv, 2] + n + 1]
             dv = invd[vo:vo + n]
             _gs(ip, a_ix, a_dat, dv, x, b, True)
@@ -776,11 +989,15 @@ def amg_vcycle(f_ip, f_ix, f_dat, f_invd, hierarchy, rhs, out, xw, bw):
     out[:] = xw[:n0]
 
 
-@numba.njit(cache=True, error_model="numpy")
-def amg_pcg(a_ip, a_ix, a_dat, b, x0, rtol, maxiter, hierarchy):
+@numba.njit(cache=True, error_model="numpy", parallel=True)
+def amg_pcg(a_ip, a_ix, a_dat, b, x0, rtol, maxiter, hierarchy, part):
     """Preconditioned conjugate gradients for the SPD system ``A x = b`` (Hestenes & Stiefel
     1952) with the multigrid V-cycle :func:`amg_vcycle` as preconditioner, from ``x0``;
-    ``A`` in CSR form with uint32 index arrays.
+    ``A`` in CSR form with uint32 index arrays; ``part`` the finest level's blocks
+    (:func:`split_blocks` of A, or :func:`trivial_part`). The sums of the dot products are
+    taken in as many chunks as there are blocks, so with one block the arithmetic is that of
+    a serial CG, and whatever the block count the result does not depend on the number of
+    threads.
 
     Stops when the recursively updated residual satisfies ``|r| <= rtol |b|`` or after
     ``maxiter`` iterations (scipy's criterion).
@@ -791,69 +1008,55 @@ def amg_pcg(a_ip, a_ix, a_dat, b, x0, rtol, maxiter, hierarchy):
     converged (bool).
     """
     n = b.shape[0]
+    nch = part[1].shape[0] - 1
     lev = hierarchy[0]
     last = lev.shape[0] - 1
     ntot = lev[last, 1] + lev[last, 0]
     xw = np.zeros(ntot)
     bw = np.zeros(ntot)
+    work = np.zeros(nch * (lev[1, 0] if last > 0 else 1))
     invd = np.empty(n)
-    for i in range(n):
+    for i in numba.prange(n):
         d = 0.0
         for q in range(a_ip[i], a_ip[i + 1]):
             if a_ix[q] == i:
                 d += a_dat[q]
         invd[i] = 1.0 / d if d != 0.0 else 0.0    # a zero diagonal: the sweep skips the row
-    bnorm = 0.0
-    for i in range(n):
-        bnorm += b[i] * b[i]
-    bnorm = np.sqrt(bnorm)
+    bnorm = np.sqrt(_dot_chunks(b, b, nch))
     if bnorm == 0.0:
         return np.zeros(n), 0, 0.0, True
     x = x0.copy()
     r = np.empty(n)
-    _spmv(a_ip, a_ix, a_dat, x, r)
-    rr = 0.0
-    for i in range(n):
+    _spmv_par(a_ip, a_ix, a_dat, x, r)
+    for i in numba.prange(n):
         r[i] = b[i] - r[i]
-        rr += r[i] * r[i]
+    rr = _dot_chunks(r, r, nch)
     it = 0
     converged = np.sqrt(rr) <= rtol * bnorm
     if not converged:
         z = np.empty(n)
         q = np.empty(n)
-        amg_vcycle(a_ip, a_ix, a_dat, invd, hierarchy, r, z, xw, bw)
+        amg_vcycle(a_ip, a_ix, a_dat, invd, hierarchy, r, z, xw, bw, part, work)
         p = z.copy()
-        rz = 0.0
-        for i in range(n):
-            rz += r[i] * z[i]
+        rz = _dot_chunks(r, z, nch)
         while it < maxiter:
             it += 1
-            _spmv(a_ip, a_ix, a_dat, p, q)
-            pq = 0.0
-            for i in range(n):
-                pq += p[i] * q[i]
-            alpha = rz / pq
-            rr = 0.0
-            for i in range(n):
-                x[i] += alpha * p[i]
-                r[i] -= alpha * q[i]
-                rr += r[i] * r[i]
+            _spmv_par(a_ip, a_ix, a_dat, p, q)
+            alpha = rz / _dot_chunks(p, q, nch)
+            rr = _axpy_norm_chunks(x, p, r, q, alpha, nch)
             if np.sqrt(rr) <= rtol * bnorm:
                 converged = True
                 break
-            amg_vcycle(a_ip, a_ix, a_dat, invd, hierarchy, r, z, xw, bw)
-            rz_new = 0.0
-            for i in range(n):
-                rz_new += r[i] * z[i]
+            amg_vcycle(a_ip, a_ix, a_dat, invd, hierarchy, r, z, xw, bw, part, work)
+            rz_new = _dot_chunks(r, z, nch)
             beta = rz_new / rz
             rz = rz_new
-            for i in range(n):
+            for i in numba.prange(n):
                 p[i] = z[i] + beta * p[i]
-    _spmv(a_ip, a_ix, a_dat, x, r)
-    res = 0.0
-    for i in range(n):
-        t = b[i] - r[i]
-        res += t * t
+    _spmv_par(a_ip, a_ix, a_dat, x, r)
+    for i in numba.prange(n):
+        r[i] = b[i] - r[i]
+    res = _dot_chunks(r, r, nch)
     return x, it, np.sqrt(res) / bnorm, converged
 
 

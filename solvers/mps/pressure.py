@@ -90,12 +90,22 @@ class PressureSolver:
     theta : strength-of-connection threshold of the aggregation (pyamg's ``'symmetric'``
         measure, ``|a_ij| >= theta sqrt(a_ii a_jj)``); 0 aggregates over every connection.
     engine : ``"numba"`` or ``"scipy"`` (the reference), see the module docstring.
+    blocks : the finest level's Gauss-Seidel sweep in this many blocks of rows (numba engine):
+        Gauss-Seidel within a block, Jacobi between blocks, so that the blocks and the rest of
+        the cycle on that level run on as many threads (:func:`_kernels.split_blocks`; the
+        blocks are consecutive runs of a breadth-first order of the matrix graph, fixed at each
+        rebuild of the hierarchy). The result depends on ``blocks``, never on the number of
+        threads; 1 is the plain sweep.
     """
 
     def __init__(self, rtol: float = 1e-8, maxiter: int = 500, reuse_steps: int = 20,
-                 theta: float = 0.0, engine: str = "numba") -> None:
+                 theta: float = 0.0, engine: str = "numba", blocks: int = 1) -> None:
         if engine not in ("numba", "scipy"):
             raise ValueError(f"engine must be 'numba' or 'scipy', got {engine!r}")
+        if int(blocks) < 1:
+            raise ValueError(f"blocks must be >= 1, got {blocks!r}")
+        self.blocks = int(blocks)
+        self._blk = None
         self.rtol = rtol
         self.maxiter = maxiter
         self.reuse_steps = reuse_steps
@@ -172,6 +182,8 @@ class PressureSolver:
         if self.engine == "numba":
             self._packed = pack_hierarchy(self._ml)
             self._M = self._packed
+            self._blk = (K.block_partition(self._basis[0], self._basis[1], self.blocks)
+                         if self.blocks > 1 else None)
         else:
             self._M = self._ml.aspreconditioner(cycle="V")
         self._age = 0
@@ -210,6 +222,12 @@ class PressureSolver:
         res = float(np.linalg.norm(b - a @ x)) / bnorm
         return x, SolveInfo(count[0], res, info == 0, rebuilt)
 
+    def _part(self, ip, ix, dat) -> tuple:
+        """The finest level's blocks of the current matrix (``blocks``)."""
+        if self._blk is None or self._blk.size != ip.size - 1:
+            return K.trivial_part(ip.size - 1)
+        return K.split_blocks(ip, ix, dat, self._blk, self.blocks)
+
     def _solve_numba(self, a: sp.csr_matrix, b: np.ndarray, x0: np.ndarray,
                      rebuilt: bool) -> tuple[np.ndarray, SolveInfo]:
         # the CSR arrays viewed as unsigned (same bits; the kernels' gathers run faster)
@@ -218,12 +236,13 @@ class PressureSolver:
         dat = np.ascontiguousarray(a.data, dtype=float)
         b = np.ascontiguousarray(b, dtype=float)
         x0 = np.ascontiguousarray(x0, dtype=float)
-        x, it, res, ok = K.amg_pcg(ip, ix, dat, b, x0, self.rtol, self.maxiter, self._packed)
+        x, it, res, ok = K.amg_pcg(ip, ix, dat, b, x0, self.rtol, self.maxiter, self._packed,
+                                   self._part(ip, ix, dat))
         if not ok and not rebuilt:
             self._rebuild(a)
             rebuilt = True
             x, it, res, ok = K.amg_pcg(ip, ix, dat, b, x0, self.rtol, self.maxiter,
-                                       self._packed)
+                                       self._packed, self._part(ip, ix, dat))
         self._age += 1
         if rebuilt:
             self._base_iters = max(int(it), 1)

@@ -219,6 +219,12 @@ class Settings:
                                 "aggregation (|a_ij| >= theta sqrt(a_ii a_jj)); 0.05 halved "
                                 "the CG iterations against 0 (solvers/mps/README.md, "
                                 "throughput)", ge=0, lt=1)
+    amg_blocks: int = param(1, doc="Gauss-Seidel blocks of the AMG cycle's finest level "
+                            "(Gauss-Seidel within a block, Jacobi between blocks): that level "
+                            "then runs on as many numba threads. The result depends on this "
+                            "number, not on the thread count; 1 is the plain sweep. 2 on 2 "
+                            "threads: solve 1.5x faster (solvers/mps/README.md, throughput)",
+                            ge=1, le=64)
     skin: float = param(0.3, doc="Verlet skin of the neighbour list, in dp", ge=0)
     tank: TankSettings = param(TankSettings(), doc="tank geometry")
     wavemaker: WavemakerSettings = param(WavemakerSettings(), doc="wavemaker")
@@ -403,7 +409,8 @@ class MPSSolver(Solver):
                                           engine="scipy")
         else:
             self.psolver = PressureSolver(s.cg_rtol, s.cg_maxiter, s.amg_reuse,
-                                          theta=s.amg_strength, engine="numba")
+                                          theta=s.amg_strength, engine="numba",
+                                          blocks=s.amg_blocks)
         self._nl = None
         self._nl_pos = None
         self._asym_flat = self._flat_surface_asymmetry()

@@ -234,14 +234,74 @@ def test_amg_vcycle(ppe_system):
     ntot = int(h[0][-1, 1] + h[0][-1, 0])
     x1 = np.empty_like(b)
     x2 = np.empty_like(b)
-    K.amg_vcycle(*u, 1.0 / a.diagonal(), h, b, x1, np.zeros(ntot), np.zeros(ntot))
+    one = K.trivial_part(b.size)
+    K.amg_vcycle(*u, 1.0 / a.diagonal(), h, b, x1, np.zeros(ntot), np.zeros(ntot), one,
+                 np.zeros(h[0][1, 0]))
     R.amg_vcycle(*u, None, h, b, x2, None, None)
     np.testing.assert_allclose(x1, x2, rtol=1e-10, atol=1e-12 * np.abs(x2).max())
     # symmetric preconditioner: y.M x = x.M y
     y = np.random.default_rng(3).normal(size=b.size)
     my = np.empty_like(b)
-    K.amg_vcycle(*u, 1.0 / a.diagonal(), h, y, my, np.zeros(ntot), np.zeros(ntot))
+    K.amg_vcycle(*u, 1.0 / a.diagonal(), h, y, my, np.zeros(ntot), np.zeros(ntot), one,
+                 np.zeros(h[0][1, 0]))
     assert abs(y @ x1 - b @ my) < 1e-10 * abs(y @ x1)
+
+
+def _grid_laplacian(nx, nz):
+    """5-point Laplacian of an nx x nz grid (plus a small diagonal shift: SPD), CSR."""
+    import scipy.sparse as sp
+    lx = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(nx, nx))
+    lz = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(nz, nz))
+    a = sp.kron(sp.eye(nz), lx) + sp.kron(lz, sp.eye(nx)) + 1e-3 * sp.eye(nx * nz)
+    return sp.csr_matrix(a)
+
+
+def test_block_partition_cuts_a_long_grid_across():
+    a = _grid_laplacian(120, 8)
+    blk = K.block_partition(a.indptr, a.indices, 2)
+    assert np.bincount(blk).tolist() == [480, 480]
+    coo = a.tocoo()
+    cross = int((blk[coo.row] != blk[coo.col]).sum())
+    # one cut across the 8 rows (a breadth-first front is a diagonal: a few more than 2 x 8)
+    assert 0 < cross <= 4 * 8
+    assert np.all(K.block_partition(a.indptr, a.indices, 1) == 0)
+
+
+def test_block_gauss_seidel_preconditioner(ppe_system):
+    """Two blocks: still a symmetric preconditioner, the same solution, and the same bits on
+    one thread and on two."""
+    import numba
+    a, h, b = ppe_system
+    u = (a.indptr.view(np.uint32), a.indices.view(np.uint32), a.data)
+    blk = K.block_partition(*u[:2], 2)
+    part = K.split_blocks(*u, blk, 2)
+    ntot = int(h[0][-1, 1] + h[0][-1, 0])
+    work = np.zeros(2 * h[0][1, 0])
+    invd = 1.0 / a.diagonal()
+    x, y = b, np.random.default_rng(3).normal(size=b.size)
+    mx, my = np.empty_like(b), np.empty_like(b)
+    K.amg_vcycle(*u, invd, h, x, mx, np.zeros(ntot), np.zeros(ntot), part, work)
+    K.amg_vcycle(*u, invd, h, y, my, np.zeros(ntot), np.zeros(ntot), part, work)
+    assert abs(y @ mx - x @ my) < 1e-10 * abs(y @ mx)
+    one = K.trivial_part(b.size)
+    mx1 = np.empty_like(b)
+    K.amg_vcycle(*u, invd, h, x, mx1, np.zeros(ntot), np.zeros(ntot), one, work)
+    assert not np.array_equal(mx, mx1)     # the blocks do change the cycle
+    x0 = np.zeros_like(b)
+    x2, it2, res2, ok2 = K.amg_pcg(*u, b, x0, 1e-8, 200, h, part)
+    x1, it1, res1, ok1 = K.amg_pcg(*u, b, x0, 1e-8, 200, h, one)
+    assert ok1 and ok2 and res2 < 1e-8 and abs(it2 - it1) <= 2
+    np.testing.assert_allclose(x2, x1, rtol=0, atol=1e-6 * np.abs(x1).max())
+    if numba.config.NUMBA_NUM_THREADS >= 2:
+        was = numba.get_num_threads()
+        try:
+            runs = []
+            for threads in (1, 2):
+                numba.set_num_threads(threads)
+                runs.append(K.amg_pcg(*u, b, x0, 1e-8, 200, h, part))
+        finally:
+            numba.set_num_threads(was)
+        assert runs[0][1] == runs[1][1] and np.array_equal(runs[0][0], runs[1][0])
 
 
 def test_amg_pcg(ppe_system):
@@ -249,14 +309,15 @@ def test_amg_pcg(ppe_system):
     a, h, b = ppe_system
     u = (a.indptr.view(np.uint32), a.indices.view(np.uint32), a.data)
     x0 = np.zeros_like(b)
-    x1, it1, res1, ok1 = K.amg_pcg(*u, b, x0, 1e-8, 200, h)
+    one = K.trivial_part(b.size)
+    x1, it1, res1, ok1 = K.amg_pcg(*u, b, x0, 1e-8, 200, h, one)
     x2, it2, res2, ok2 = R.amg_pcg(*u, b, x0, 1e-8, 200, h)
     assert ok1 and ok2 and res1 < 1e-8 and abs(it1 - it2) <= 1 and it1 > 2
     exact = spla.spsolve(a.tocsc(), b)
     np.testing.assert_allclose(x1, exact, rtol=0, atol=1e-6 * np.abs(exact).max())
     np.testing.assert_allclose(x1, x2, rtol=0, atol=1e-7 * np.abs(exact).max())
     # a solve that cannot reach the tolerance reports it
-    _, it, res, ok = K.amg_pcg(*u, b, x0, 1e-14, 1, h)
+    _, it, res, ok = K.amg_pcg(*u, b, x0, 1e-14, 1, h, one)
     assert not ok and it == 1 and res > 1e-14
 
 
