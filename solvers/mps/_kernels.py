@@ -159,8 +159,25 @@ def row_sort_permutation(indptr, indices):
     return perm
 
 
-@numba.njit(cache=True, error_model="numpy")
-def split_neighbour_list(pos, indptr, indices, r1, r2):
+@numba.njit(cache=True, error_model="numpy", parallel=True)
+def sort_rows(indptr, indices):
+    """Sort each row of a CSR index array in place (insertion sort, rows in parallel):
+    ``indices[indptr[i]:indptr[i+1]]`` increasing; the same as ``indices[perm]`` with
+    :func:`row_sort_permutation`, without the permutation's gather."""
+    for i in numba.prange(indptr.shape[0] - 1):
+        a = np.int64(indptr[i])
+        b = np.int64(indptr[i + 1])
+        for k in range(a + 1, b):
+            v = indices[k]
+            u = k - 1
+            while u >= a and indices[u] > v:
+                indices[u + 1] = indices[u]
+                u -= 1
+            indices[u + 1] = v
+
+
+@numba.njit(cache=True, error_model="numpy", parallel=True)
+def split_neighbour_list(pos, indptr, indices, r1, r2, b1=None, b2=None):
     """The pairs of a neighbour list that are closer than ``r1`` and than ``r2`` at the
     current positions: two CSR sub-lists, each row in the order of the full list (sort the
     full list's rows by index with :func:`row_sort_permutation` to get sorted sub-lists, as
@@ -171,6 +188,11 @@ def split_neighbour_list(pos, indptr, indices, r1, r2):
     is ``r^2 < r1^2 (1 + 1e-12)``, looser). On the lattice of the MPS step, 2.1 dp keeps 12 of
     the 34 pairs per particle of the 3.1 dp + skin list, 3.1 dp keeps 28.
 
+    Rows in parallel: each row's kept pairs go to its own place in a buffer of the full
+    list's layout (``b1``, ``b2``: uint32, at least as long as ``indices``; pass the same
+    ones every call: fresh buffers of this size cost as much in page faults as the search),
+    then to the compact lists.
+
     Returns
     -------
     indptr1, indices1, indptr2, indices2 : uint32 arrays.
@@ -178,28 +200,40 @@ def split_neighbour_list(pos, indptr, indices, r1, r2):
     n = pos.shape[0]
     c1 = r1 * r1 * (1.0 + 1e-12)
     c2 = r2 * r2 * (1.0 + 1e-12)
-    nnz = indices.shape[0]
+    if b1 is None:
+        b1 = np.empty(indices.shape[0], np.uint32)
+    if b2 is None:
+        b2 = np.empty(indices.shape[0], np.uint32)
     ip1 = np.zeros(n + 1, np.uint32)
     ip2 = np.zeros(n + 1, np.uint32)
-    ix1 = np.empty(nnz, np.uint32)
-    ix2 = np.empty(nnz, np.uint32)
-    q1 = 0
-    q2 = 0
-    for i in range(n):
+    for i in numba.prange(n):
         xi = pos[i, 0]
         zi = pos[i, 1]
+        q1 = indptr[i]
+        q2 = indptr[i]
         for k in range(indptr[i], indptr[i + 1]):
             j = indices[k]
             dx = pos[j, 0] - xi
             dz = pos[j, 1] - zi
             d2 = dx * dx + dz * dz
-            ix1[q1] = j          # written always, kept only if close: no branch to mispredict
-            ix2[q2] = j
+            b1[q1] = j           # written always, kept only if close: no branch to mispredict
+            b2[q2] = j
             q1 += d2 < c1
             q2 += d2 < c2
-        ip1[i + 1] = q1
-        ip2[i + 1] = q2
-    return ip1, ix1[:q1], ip2, ix2[:q2]
+        ip1[i + 1] = q1 - indptr[i]
+        ip2[i + 1] = q2 - indptr[i]
+    for i in range(n):
+        ip1[i + 1] += ip1[i]
+        ip2[i + 1] += ip2[i]
+    ix1 = np.empty(ip1[n], np.uint32)
+    ix2 = np.empty(ip2[n], np.uint32)
+    for i in numba.prange(n):
+        a = indptr[i]
+        for k in range(ip1[i + 1] - ip1[i]):
+            ix1[ip1[i] + k] = b1[a + k]
+        for k in range(ip2[i + 1] - ip2[i]):
+            ix2[ip2[i] + k] = b2[a + k]
+    return ip1, ix1, ip2, ix2
 
 
 @numba.njit(cache=True, error_model="numpy", parallel=True)
@@ -461,14 +495,16 @@ def ppe_matrix(pos, kind, surface, m, indptr, indices, re, ktype, lap_coef, diag
     return a_indptr, a_indices, a_data
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", parallel=True)
 def ppe_matrix_sorted(pos, kind, surface, m, indptr, indices, re, ktype, lap_coef, diag_shift,
-                      dirichlet_diag):
-    """:func:`ppe_matrix` in one pass, for a neighbour list whose rows are sorted by index
-    (the re_lap sub-list of :func:`split_neighbour_list`): the same matrix (pattern, order
-    and off-diagonal values; the diagonal sums its terms in list order). Each row is written
-    straight into a buffer of the list's row length + 1 (no counting pass, no sorting), then
-    the buffer is cut to the entries written.
+                      dirichlet_diag, b_ix=None, b_dat=None):
+    """:func:`ppe_matrix` in one pass over the pairs, for a neighbour list whose rows are
+    sorted by index (the re_lap sub-list of :func:`split_neighbour_list`): the same matrix
+    (pattern, order and off-diagonal values; the diagonal sums its terms in list order). Rows
+    in parallel: each is written straight into its own slot (the list's row length + 1) of a
+    buffer (``b_ix`` uint32, ``b_dat`` float, at least ``indptr[m] + m`` long; pass the same
+    ones every call, fresh ones cost page faults), no counting pass, no sorting; then the rows
+    are copied together.
 
     Returns
     -------
@@ -477,17 +513,19 @@ def ppe_matrix_sorted(pos, kind, surface, m, indptr, indices, re, ktype, lap_coe
     """
     re2 = re * re
     cap = np.int64(indptr[m]) + m
-    b_ix = np.empty(cap, np.uint32)
-    b_dat = np.empty(cap)
+    if b_ix is None:
+        b_ix = np.empty(cap, np.uint32)
+    if b_dat is None:
+        b_dat = np.empty(cap)
     a_indptr = np.zeros(m + 1, np.uint32)
-    q = np.uint32(0)
     one = np.uint32(1)
-    for i in range(m):
+    for i in numba.prange(m):
+        q0 = np.uint32(indptr[i] + i)          # the row's slot
+        q = q0
         if kind[i] > WALL or surface[i]:
             b_ix[q] = i
             b_dat[q] = dirichlet_diag
-            q += one
-            a_indptr[i + 1] = q
+            a_indptr[i + 1] = one
             continue
         xi = pos[i, 0]
         zi = pos[i, 1]
@@ -515,8 +553,19 @@ def ppe_matrix_sorted(pos, kind, surface, m, indptr, indices, re, ktype, lap_coe
             q += one
         b_ix[dpos] = i
         b_dat[dpos] = diag
-        a_indptr[i + 1] = q
-    return a_indptr, b_ix[:q], b_dat[:q]
+        a_indptr[i + 1] = q - q0
+    for i in range(m):
+        a_indptr[i + 1] += a_indptr[i]
+    nnz = a_indptr[m]
+    a_ix = np.empty(nnz, np.uint32)
+    a_dat = np.empty(nnz)
+    for i in numba.prange(m):
+        q0 = indptr[i] + i
+        o = a_indptr[i]
+        for k in range(a_indptr[i + 1] - o):
+            a_ix[o + k] = b_ix[q0 + k]
+            a_dat[o + k] = b_dat[q0 + k]
+    return a_indptr, a_ix, a_dat
 
 
 @numba.njit(cache=True, error_model="numpy", parallel=True)

@@ -125,6 +125,7 @@ class PressureSolver:
         self._M = None
         self._packed = None
         self._basis = None
+        self._blk = None
 
     def state(self) -> dict:
         """What is needed to rebuild the same preconditioner (for bit-for-bit restarts): the

@@ -464,8 +464,7 @@ class MPSSolver(Solver):
         if not self.reference:
             # rows in order of index (the PPE rows then need no sorting; the reference path
             # keeps the search's cell order)
-            ip, ix = self._nl
-            self._nl = (ip, ix[K.row_sort_permutation(ip, ix)])
+            K.sort_rows(*self._nl)
         self._nl_pos = self.pos.copy()
         self.rebuilds = getattr(self, "rebuilds", 0) + 1
 
@@ -479,8 +478,11 @@ class MPSSolver(Solver):
         if self.reference:
             self._nl_n = self._nl_lap = self._nl
             return
+        nz = self._nl[1].size
+        if getattr(self, "_split_buf", (np.zeros(0),))[0].size < nz:
+            self._split_buf = (np.empty(nz, np.uint32), np.empty(nz, np.uint32))
         ip1, ix1, ip2, ix2 = K.split_neighbour_list(self.pos, *self._nl, self.re_n,
-                                                    self.re_lap)
+                                                    self.re_lap, *self._split_buf)
         self._nl_n = (ip1, ix1)
         self._nl_lap = (ip2, ix2)
 
@@ -677,12 +679,18 @@ class MPSSolver(Solver):
         tic = self._tick("surface", tic)
         # 3. pressure Poisson equation
         m = self.m
-        ppe = K.ppe_matrix if self.reference else K.ppe_matrix_sorted
         # quasi-compressibility: alpha rho p^{n+1}, or (p^{n+1} - p^n)/c_s^2 (sound_speed)
         comp = 1.0 / (s.sound_speed * s.sound_speed) if s.sound_speed > 0 else s.alpha * s.rho
-        a_ip, a_ix, a_dat = ppe(self.pos, self.kind, self.surface, m, *self._nl_lap,
-                                self.re_lap, self.ktype_lap, dt * dt * self.lap_coef,
-                                comp, dt * dt * self.lap_coef * self.n0_lap)
+        args = (self.pos, self.kind, self.surface, m, *self._nl_lap, self.re_lap,
+                self.ktype_lap, dt * dt * self.lap_coef, comp,
+                dt * dt * self.lap_coef * self.n0_lap)
+        if self.reference:
+            a_ip, a_ix, a_dat = K.ppe_matrix(*args)
+        else:   # the row slots' buffers kept from step to step (no page faults)
+            cap = int(self._nl_lap[0][m]) + m
+            if getattr(self, "_ppe_buf", (np.zeros(0),))[0].size < cap:
+                self._ppe_buf = (np.empty(cap, np.uint32), np.empty(cap))
+            a_ip, a_ix, a_dat = K.ppe_matrix_sorted(*args, *self._ppe_buf)
         a = sp.csr_matrix((a_dat, a_ix.view(np.int32), a_ip.view(np.int32)), shape=(m, m))
         rel = (self.ndens[:m] - self.n0) / self.n0
         # density term: with a sound speed it is weighted by f = D/(D + 1/c_s^2), D the

@@ -329,6 +329,9 @@ def test_split_neighbour_list_gives_the_same_kernels_bit_for_bit(cloud):
     pos, kind, nl = c["pos"], c["kind"], c["nl"]
     perm = K.row_sort_permutation(*nl)
     np.testing.assert_array_equal(perm, R.row_sort_permutation(*nl))
+    rows = nl[1].copy()
+    K.sort_rows(nl[0], rows)
+    np.testing.assert_array_equal(rows, nl[1][perm])
     full = nl
     nl = (nl[0], nl[1][perm])        # rows sorted by index, as the solver's fast path has
     ip1, ix1, ip2, ix2 = K.split_neighbour_list(pos, *nl, 2.1 * DP, 3.1 * DP)
