@@ -52,8 +52,10 @@ def main() -> None:
     ap.add_argument("--dt", type=float, default=5e-4)
     ap.add_argument("--amg-reuse", type=int, default=None, help="override Settings.amg_reuse")
     ap.add_argument("--threads", type=int, default=None, help="numba threads (default: "
-                    "NUMBA_NUM_THREADS or all cores; they run the particle kernels, the solve is "
-                    "serial)")
+                    "NUMBA_NUM_THREADS or all cores; they run the particle kernels, and the "
+                    "finest level of the solve with --amg-blocks > 1)")
+    ap.add_argument("--amg-blocks", type=int, default=None,
+                    help="override Settings.amg_blocks (Gauss-Seidel blocks of the solve)")
     ap.add_argument("--reference", action="store_true", help="the reference path")
     a = ap.parse_args()
     if a.threads:
@@ -62,6 +64,8 @@ def main() -> None:
            "tank": {"length": 5.0, "depth": 0.155, "wall_height": 0.05}}
     if a.amg_reuse:
         tab["amg_reuse"] = a.amg_reuse
+    if a.amg_blocks:
+        tab["amg_blocks"] = a.amg_blocks
     s = build_settings(Settings, tab)
     m = MPSSolver(s, reference=a.reference)
     m.initialize(0.0)
@@ -104,8 +108,9 @@ def main() -> None:
                    ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"))
     print(f"{nf} fluid particles ({n} with walls), {a.formulation}"
           f"{', REFERENCE path' if a.reference else ''}, {a.steps} steps, best of {a.repeat}")
-    print(f"threads: numba {numba.get_num_threads()} (the particle kernels; the solve is "
-          f"serial), {env}; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    print(f"threads: numba {numba.get_num_threads()} (the particle kernels; the solve's "
+          f"finest level in amg_blocks = {s.amg_blocks}), {env}; load average "
+          f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print(f"particle-steps/s (fluid particles): {nf * a.steps / wall:,.0f} by wall time, "
           f"{nf * a.steps / cpu:,.0f} by CPU time (target >= 500,000)")
     print(f"time per step: {1e3 * wall / a.steps:.1f} ms wall, {1e3 * cpu / a.steps:.1f} ms CPU; "

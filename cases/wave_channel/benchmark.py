@@ -2,7 +2,7 @@
 wall-time ratio and free-surface RMS difference (issue 6, acceptance 4).
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python cases/wave_channel/benchmark.py \\
-        [--case cases/wave_channel/case_b_coarse.toml] [--t-end 2]
+        [--case cases/wave_channel/case_b_coarse.toml] [--t-end 2] [--threads N]
 
 The full-depth run is the same case file with the MPS tank 0.5 m deep on a fixed bottom and no
 lower region. Prints the wall time of each, their ratio and the RMS difference of the surface
@@ -64,7 +64,14 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", type=Path, default=Path("cases/wave_channel/case_b_coarse.toml"))
     ap.add_argument("--t-end", type=float, default=2.0)
+    ap.add_argument("--threads", type=int, default=1,
+                    help="numba threads for both runs (BLAS stays as the environment says)")
     args = ap.parse_args(argv)
+    import numba
+    if not 1 <= args.threads <= numba.config.NUMBA_NUM_THREADS:
+        ap.error(f"--threads {args.threads}: between 1 and NUMBA_NUM_THREADS "
+                 f"({numba.config.NUMBA_NUM_THREADS})")
+    numba.set_num_threads(args.threads)
     hyb = tomllib.loads(args.case.read_text())
     hyb["case"]["t_end"] = args.t_end
     full = full_depth_variant(hyb)
@@ -75,7 +82,7 @@ def main(argv=None) -> None:
     height = float(np.nanmax(e_full) - np.nanmin(e_full))
     ok = np.isfinite(e_full) & np.isfinite(e_hyb)
     rms = float(np.sqrt(np.mean((e_hyb[ok] - e_full[ok]) ** 2)))
-    print(f"{args.case}, t_end = {args.t_end} s")
+    print(f"{args.case}, t_end = {args.t_end} s, {args.threads} numba thread(s)")
     print(f"  MPS full depth ({depth} m): {w_full:.1f} s wall, {s_full}")
     print(f"    {d_full}")
     print(f"  hybrid:                 {w_hyb:.1f} s wall, {s_hyb}")
