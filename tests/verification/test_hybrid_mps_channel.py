@@ -22,10 +22,11 @@ The coarse version of acceptance 2 (issue 6, acceptance 6: "tolerances justified
 resolution"): the particle discretisation's own error at this dp is measured here too, by the
 same case as MPS over the full depth (``cases/wave_channel/benchmark.py``'s variant, same dp,
 same sub-steps) against the same reference. The hybrid must not be worse than that by more
-than 3 % of the wave height (the exchange's share), nor its crests further off than the
-full-depth run's by more than 2 dp. Measured (session 6): RMS 12.6 % against the full depth's
-13.0 % of 42.3 mm; crest 0.10 m off against 0.13 m. The hybrid's profile moved 0.05 m along x
-gives 17.7 % (fails), 0.10 m: 26 % and a crest 0.20 m off (both fail).
+than 3 % of the wave height (the exchange's share), nor its wave train (best-fit shift against
+the reference) further off than the full-depth run's by more than 2 dp. Measured (session 6):
+RMS 12.6 % against the full depth's 13.0 % of 42.3 mm; session 8: shift 0.010 m against
+0.040 m (single crests until session 7: 0.10 m against 0.13 m). The hybrid's profile moved
+0.05 m along x gives 17.7 % (fails), 0.10 m: 26 % and a shift of 0.11 m (both fail).
 """
 
 import sys
@@ -38,7 +39,6 @@ import pytest
 from tests.conftest import run_case_data, run_case_file, surface_profile
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "cases" / "wave_channel"))
-from analyse import crests  # noqa: E402
 from benchmark import full_depth_variant  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -69,12 +69,14 @@ def _rms(eta, ref):
     return float(np.sqrt(np.mean((eta[ok] - ref[ok]) ** 2)))
 
 
-def _worst_crest_offset(eta, ref):
-    """The largest distance from a crest of the reference to the nearest crest of ``eta``."""
-    h = ref.max() - ref.min()
-    c0, c1 = crests(XS, ref, 0.25 * h), crests(XS, eta, 0.25 * h)
-    assert c0.size >= 1 and c1.size >= 1, (c0, c1)
-    return float(max(np.min(np.abs(c1 - c)) for c in c0))
+def _best_shift(eta, snap):
+    """The shift s (m, 5 mm steps within +-0.3 m) of the reference's surface that fits ``eta``
+    over XS best: the RMS of eta(x) - ref(x - s) is least. The position of the wave train as a
+    whole; unlike a single crest's position it does not jump with the particle surface's noise
+    at this dp."""
+    shifts = np.arange(-0.3, 0.3 + 1e-9, 0.005)
+    rms = [_rms(eta, surface_profile(snap, XS - s)) for s in shifts]
+    return float(shifts[int(np.argmin(rms))])
 
 
 def test_hybrid_within_the_particle_methods_own_error(profiles, full_depth):
@@ -86,10 +88,24 @@ def test_hybrid_within_the_particle_methods_own_error(profiles, full_depth):
                                     f"{100 * e_full:.1f} % of {height:.4f} m")
 
 
-def test_hybrid_crests_within_the_particle_methods_own_offset(profiles, full_depth):
-    eta, ref = profiles
-    d_hyb, d_full = _worst_crest_offset(eta, ref), _worst_crest_offset(full_depth, ref)
-    assert d_hyb <= d_full + 2 * DP, f"hybrid crests {d_hyb:.3f} m off, full depth {d_full:.3f} m"
+def test_hybrid_wave_position_within_the_particle_methods_own_offset(
+        profiles, full_depth, channel_reference_at_3s):
+    """Where the waves are: the hybrid's best-fit shift against the reference within the
+    full-depth MPS's own shift + 2 dp. Measured (session 8): hybrid 0.010 m, full depth
+    0.040 m; the hybrid's profile moved 0.10 m along x gives 0.110 m (fails).
+
+    Until session 7 this compared the worst offset of single crests (crests of the reference
+    at least a quarter of its height up, against the nearest crest of the run): hybrid 0.10 m
+    against the full depth's 0.13 m; on the machine of session 8 (numpy 2.4.6, scipy 1.17.1,
+    numba 0.68.1, pyamg 5.4.1), with the same code, the full depth's crest came out 0.01 m
+    off and the test failed although the hybrid's 0.10 m was unchanged: at 20 mm a single
+    crest's position moves by several dp with round-off (the hybrid's crest at 1.01 m sits on
+    a broad top whose best-fit shift is 0.01 m)."""
+    eta, _ = profiles
+    s_hyb = _best_shift(eta, channel_reference_at_3s)
+    s_full = _best_shift(full_depth, channel_reference_at_3s)
+    assert abs(s_hyb) <= abs(s_full) + 2 * DP, (
+        f"hybrid shifted {s_hyb:.3f} m from the reference, full depth {s_full:.3f} m")
 
 
 def test_reference_has_its_waves(profiles):
