@@ -4,6 +4,11 @@ given, the free-surface RMS difference and first-crest position against it.
 
     python cases/wave_channel/analyse.py RUN.h5 [--reference FNBEM.h5] [--plots DIR]
 
+With a reference, also the drift of phi on the matching line (acceptance 5): the slope of its
+spatial mean over t = 2-8 s (a linear fit) and its spatial standard deviation at t = 8 s, at
+the reference's line points (``output.line_x`` on z = -``line_depth``), for the hybrid (the phi
+its exchange hands the lower region) and for the fully nonlinear BEM.
+
 The particle free surface of an MPS snapshot is the highest fluid particle per column plus
 dp/2 (as ``MPSSolver.surface_elevation``); the FNBEM surface is its free-surface nodes. Both
 are sampled on x in [x_min, x_max] (default 0.5-3.4 m: past the plunger, before the
@@ -150,6 +155,41 @@ def phase_slope_wavelength(path: Path, period: float, xs: np.ndarray, t0: float,
     return 2.0 * np.pi / abs(k), float(np.degrees(np.std(ph - (k * xs[ok] + b))))
 
 
+def phi_drift(run: Path, reference: Path, t0: float = 2.0, t1: float = 8.0,
+              t_var: float = 8.0) -> dict | None:
+    """Drift of phi on the matching line: the hybrid's (``coupling/<upper>->
+    <lower>/phi``, interpolated at the reference's line points) and the fully nonlinear BEM's
+    (``line_phi``). Returns, for each, the slope of the spatial mean over [t0, t1] (m^2/s per
+    s) and the spatial standard deviation at t_var (m^2/s), with the line's x and depths;
+    None if either file has no such record."""
+    with open_run_file(reference, "r") as g:
+        ref_case = tomllib.loads(g["meta/case_toml"][()].decode())
+        name = next(iter(ref_case["solvers"]))
+        out = ref_case["solvers"][name].get("output", {})
+        if f"{name}/series/line_phi" not in g or not out.get("line_x"):
+            return None
+        tr, pr = g[f"{name}/series/time"][:], g[f"{name}/series/line_phi"][:]
+    xl = np.asarray(out["line_x"], float)
+    with open_run_file(run, "r") as f:
+        keys = [k for k in f.get("coupling", {}) if "phi" in f[f"coupling/{k}"]]
+        if not keys:
+            return None
+        g = f[f"coupling/{keys[0]}"]
+        th, ph, pts = g["time"][:], g["phi"][:], g["points"][:]
+    hyb = np.array([np.interp(xl, pts[j, :, 0], ph[j]) for j in range(th.size)])
+
+    def figures(t, phi):
+        m = phi.mean(axis=1)
+        w = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+        slope = float(np.polyfit(t[w], m[w], 1)[0]) if w.sum() >= 2 else float("nan")
+        j = int(np.argmin(np.abs(t - t_var)))
+        return slope, float(phi[j].std()), float(t[j])
+
+    return {"x": xl, "ref_depth": float(out.get("line_depth", float("nan"))),
+            "run_depth": float(-pts[0, :, 1].mean()), "run": figures(th, hyb),
+            "ref": figures(tr, pr)}
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run", type=Path)
@@ -221,6 +261,18 @@ def main(argv=None) -> None:
                   f"off by {100 * d_lead / lam_lin:.1f} % of a wavelength (every crest within "
                   f"{100 * d_max / lam_lin:.1f} %); highest crest at x = {c1:.2f} m vs "
                   f"{c0:.2f} m ({100 * abs(c1 - c0) / lam_lin:.0f} %)")
+    if args.reference:
+        d = phi_drift(args.run, args.reference)
+        if d is None:
+            print("  phi drift: no phi on a matching line in the run, or no line_phi in the "
+                  "reference")
+        else:
+            (s1, v1, tv), (s0, v0, _) = d["run"], d["ref"]
+            print(f"  phi drift on the matching line ({d['x'].size} points, x = {d['x'][0]:g}-"
+                  f"{d['x'][-1]:g} m; run on z = -{d['run_depth']:.4g} m, reference on z = "
+                  f"-{d['ref_depth']:.4g} m): slope of the spatial mean over t = 2-8 s "
+                  f"{s1:+.4f} m^2/s per s (reference {s0:+.4f}); spatial standard deviation "
+                  f"at t = {tv:g} s {v1:.4f} m^2/s (reference {v0:.4f})")
     if args.plots and rows:
         import matplotlib
 
