@@ -736,18 +736,24 @@ def _gs(ip, ix, dat, invd, x, b, forward):
         x[i] += (b[i] - s) * invd[i]
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _spmv_row(ip, ix, dat, x, out, add, i):
+    """Row i of :func:`_spmv`."""
+    s = 0.0
+    for q in range(ip[i], ip[i + 1]):
+        s += dat[q] * x[ix[q]]
+    if add:
+        out[i] += s
+    else:
+        out[i] = s
+
+
 @numba.njit(cache=True, error_model="numpy")
 def _spmv(ip, ix, dat, x, out, add=False):
     """``out = A x`` (``out += A x`` with ``add``; the prolongation ``x += P x_c``) for CSR
     arrays."""
     for i in range(out.shape[0]):
-        s = 0.0
-        for q in range(ip[i], ip[i + 1]):
-            s += dat[q] * x[ix[q]]
-        if add:
-            out[i] += s
-        else:
-            out[i] = s
+        _spmv_row(ip, ix, dat, x, out, add, i)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -884,13 +890,7 @@ def _spmv_par(ip, ix, dat, x, out, add=False):
     """:func:`_spmv` with the rows in parallel (each row's sum in the same order: the same
     bits whatever the number of threads)."""
     for i in numba.prange(out.shape[0]):
-        s = 0.0
-        for q in range(ip[i], ip[i + 1]):
-            s += dat[q] * x[ix[q]]
-        if add:
-            out[i] += s
-        else:
-            out[i] = s
+        _spmv_row(ip, ix, dat, x, out, add, i)
 
 
 @numba.njit(cache=True, error_model="numpy", parallel=True)
