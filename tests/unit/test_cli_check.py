@@ -177,3 +177,20 @@ def test_run_keeps_a_blas_count_of_the_environment_beside_numbas(monkeypatch):
     finally:
         if blas_before is not None:
             threadpool_limits(limits=blas_before, user_api="blas")
+
+
+@pytest.mark.parametrize("given", [None, "12"])
+def test_openblas_threads_sleep_unless_told_otherwise(given):
+    """Importing cosim before numpy sets OPENBLAS_THREAD_TIMEOUT=4 (OpenBLAS's idle threads
+    spinning after every call took the cores from numba: 208 instead of 70 ms per sub-step in
+    case (b) on 2 threads); a value in the environment wins."""
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_THREAD_TIMEOUT"}
+    if given:
+        env["OPENBLAS_THREAD_TIMEOUT"] = given
+    out = subprocess.run([sys.executable, "-c", "import cosim, os; "
+                          "print(os.environ['OPENBLAS_THREAD_TIMEOUT'])"],
+                         env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == (given or "4")
