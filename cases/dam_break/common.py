@@ -57,3 +57,26 @@ def advance_to(m, t: float) -> None:
     """Advance the solver m to time t in equal sub-steps."""
     while m.time < t - 1e-12:
         m.advance(next_substep(m, t))
+
+
+def corner_wall_pressure(z, h: float):
+    """Steady potential flow of a layer h deep at speed U along a floor, turned up a vertical
+    wall (no gravity): the wall pressure p / (rho U^2 / 2) at height z above the floor.
+
+    It is half of a jet 2h wide hitting a wall normally (the floor is the jet's symmetry line).
+    By the hodograph (zeta = dw/dz on the quarter disc, mapped to the strip of w), the speed
+    q U on the wall at height z is given by ``z = (4 h / pi) (artanh q + arctan q)``, and
+    p = (1 - q^2) rho U^2 / 2. Check: the wall force, the integral of p over z, is rho U^2 h,
+    the layer's momentum flux."""
+    s = np.linspace(0.0, 40.0, 400001)                       # s = artanh q
+    zs = 4.0 * h / math.pi * (s + np.arctan(np.tanh(s)))
+    return np.interp(np.asarray(z, dtype=float), zs, 1.0 / np.cosh(s) ** 2)
+
+
+def ritter(x, t: float, depth: float, g: float = G):
+    """Ritter's (1892) shallow-water dam break on a dry bed: depth and speed (m, m/s) at a
+    distance x from the dam (x > 0 downstream) at time t > 0 after the release of water
+    ``depth`` deep; zero ahead of the front x = 2 sqrt(g depth) t."""
+    c0 = math.sqrt(g * depth)
+    xi = np.clip(np.asarray(x, dtype=float) / t, -c0, 2.0 * c0)
+    return (2.0 * c0 - xi) ** 2 / (9.0 * g), 2.0 / 3.0 * (xi + c0)
