@@ -7,12 +7,15 @@ q U on the wall at height z follows from ``z = (4h/pi) (artanh q + arctan q)``, 
 p = (1 - q^2) rho U^2 / 2; the wall force is the layer's momentum flux rho U^2 h).
 
 Set-up: h = 0.1 m, U = 1 m/s, g = 0, the layer 1.55 m long with its front 0.05 m from the wall
-of a tank 1.6 m long; the wall stands 5 m high (the jet rises freely). The pressure of the
-right wall's wall particles is averaged over t in [0.35, 0.85] s (the front hits at 0.05 s;
-the layer's tail reaches the corner after 1.6 s) and compared with the exact profile over
-z in [0, 4h]. Printed per resolution: the RMS error of p / (rho U^2 / 2), the wall force over
-rho U^2 h, p at z = 0, h, 2h, 3h, and the share of the jet's core (z in [1.5h, 4h], less than
-0.6 h from the wall) flagged as free surface (a sound jet has none; a torn one many).
+of a tank 1.6 m long; the wall stands 8 m high (the jet rises freely). The pressure of the
+right wall's wall particles is averaged over t in [0.55, 1.35] s and compared with the exact
+profile over z in [0, 4h]. The front hits at 0.05 s; the steady state takes time to reach up
+the wall (at 20 across the mean over 0.25 h/U is within 10 % of steady at z = h after 2 h/U,
+at 2h after 3 h/U, at 3h only after 6-8 h/U, rising from below); the layer's tail reaches
+the corner after 1.6 s. Printed per resolution: the RMS error of p / (rho U^2 / 2), the wall
+force over rho U^2 h, p at z = 0, h, 2h, 3h, and the share of the jet's core (z in [1.5h,
+4h], less than 0.6 h from the wall) flagged as free surface (a sound jet has none; a torn one
+many).
 
     OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python cases/dam_break/corner_flow.py \\
         --across 10 20 40 --set '{"wall_slip": true, "shifting": 0.01}'
@@ -41,14 +44,14 @@ RHO = 1000.0
 
 
 def run(n_across: int, extra: dict | None = None, h: float = 0.1, speed: float = 1.0,
-        length: float = 1.6, gap: float = 0.05, t_end: float = 0.85,
-        window: tuple[float, float] = (0.35, 0.85)) -> dict:
+        length: float = 1.6, gap: float = 0.05, t_end: float = 1.35,
+        window: tuple[float, float] = (0.55, 1.35)) -> dict:
     """The corner flow with n_across particles over the layer's depth h; the time-mean wall
     pressure over ``window`` against the exact steady profile (see the module docstring)."""
     dp = h / n_across
     table = {"dp": dp, "g": 0.0,
              "tank": {"length": length, "depth": h, "water_x0": 0.0, "water_x1": length - gap,
-                      "wall_height": 5.0}}
+                      "wall_height": 8.0}}
     m = MPSSolver(build_settings(Settings, {**table, **(extra or {})}))
     m.initialize(0.0)
     fl = m.kind == K.FLUID
