@@ -84,6 +84,9 @@ def _parser() -> argparse.ArgumentParser:
     pl = sub.add_parser("plot", help="plot time series and snapshots of a run file to PNG")
     pl.add_argument("output", help="run file (.h5)")
     pl.add_argument("-o", "--outdir", help="directory for the PNG files (default: next to it)")
+    rp = sub.add_parser("repair", help="make the run file of a killed run clean again (cut to "
+                        "its last complete record) so that any HDF5 reader opens it")
+    rp.add_argument("output", help="run file (.h5)")
     return p
 
 
@@ -98,6 +101,8 @@ def main(argv: list[str] | None = None) -> int:
             return _info()
         if args.command == "plot":
             return _plot(args)
+        if args.command == "repair":
+            return _repair(args)
     except KeyboardInterrupt:
         print("cosim: interrupted", file=sys.stderr)
         return 130
@@ -280,6 +285,29 @@ def _plot(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     for f in files:
         print(f)
+    return EXIT_OK
+
+
+def _repair(args: argparse.Namespace) -> int:
+    from .io.hdf5 import repair_run_file
+
+    path = Path(args.output)
+    if not path.is_file():
+        _error(f"{path}: no such run file")
+        return EXIT_USAGE
+    try:
+        r = repair_run_file(path)
+    except (OSError, ValueError) as exc:
+        _error(f"{path}: cannot repair: {exc}")
+        return EXIT_USAGE
+    if r is None:
+        print(f"cosim: {path} is clean; nothing to repair")
+        return EXIT_OK
+    kept = ", ".join(f"{g} to t = {t:g} s" for g, t in sorted(r["last_time"].items()))
+    dropped = sorted({k.rpartition("/")[0] for k in r["dropped"]})
+    print(f"cosim: repaired {path}: kept {kept or 'no record'}; "
+          + (f"dropped the incomplete record of {', '.join(dropped)}; " if dropped else "")
+          + f"status '{r['status']}'")
     return EXIT_OK
 
 

@@ -162,37 +162,7 @@ class RunWriter:
         return out
 
     def _rewrite_truncated(self, counts: Mapping[str, int]) -> None:
-        """Copy the run file, each growable dataset cut to its length at the checkpoint, and
-        put the copy in its place. A killed SWMR writer leaves the file marked as open for
-        writing, so it is read (which SWMR allows) rather than reopened for writing."""
-        tmp = self.path.with_name(self.path.name + ".restart.tmp")
-        with open_run_file(self.path, "r") as src, open_run_file(tmp, "w") as dst:
-            for name, n in counts.items():
-                if name not in src:
-                    raise ValueError(f"the run file {self.path} has no dataset {name}; it is "
-                                     "not the file this checkpoint belongs to")
-                if src[name].shape[0] < n:
-                    raise ValueError(f"the run file {self.path} is shorter than the checkpoint "
-                                     f"({name}: {src[name].shape[0]} < {n})")
-
-            def copy(name: str, obj: Any) -> None:
-                if isinstance(obj, h5py.Group):
-                    g = dst.require_group(name)
-                    g.attrs.update(obj.attrs)
-                    return
-                if name in counts:
-                    n = counts[name]
-                    ds = dst.create_dataset(name, shape=(n, *obj.shape[1:]), dtype=obj.dtype,
-                                            maxshape=obj.maxshape, chunks=obj.chunks)
-                    if n:
-                        ds[:] = obj[:n]
-                else:
-                    dst.create_dataset(name, data=obj[()])
-                dst[name].attrs.update(obj.attrs)
-
-            dst.attrs.update(src.attrs)
-            src.visititems(copy)
-        os.replace(tmp, self.path)
+        rewrite_truncated(self.path, counts)
 
     # -- records ------------------------------------------------------------------------------
     def record(self, t: float, solvers: Mapping[str, Mapping[str, Any]],
@@ -267,6 +237,112 @@ class RunWriter:
 
     def close(self) -> None:
         """Nothing stays open between records; kept for symmetry with other writers."""
+
+
+def rewrite_truncated(path: Path, counts: Mapping[str, int]) -> None:
+    """Copy the run file, each growable dataset cut to its length at the checkpoint, and
+    put the copy in its place. A killed SWMR writer leaves the file marked as open for
+    writing, so it is read (which SWMR allows) rather than reopened for writing."""
+    tmp = path.with_name(path.name + ".restart.tmp")
+    with open_run_file(path, "r") as src, open_run_file(tmp, "w") as dst:
+        for name, n in counts.items():
+            if name not in src:
+                raise ValueError(f"the run file {path} has no dataset {name}; it is "
+                                 "not the file this checkpoint belongs to")
+            if src[name].shape[0] < n:
+                raise ValueError(f"the run file {path} is shorter than the checkpoint "
+                                 f"({name}: {src[name].shape[0]} < {n})")
+
+        def copy(name: str, obj: Any) -> None:
+            if isinstance(obj, h5py.Group):
+                g = dst.require_group(name)
+                g.attrs.update(obj.attrs)
+                return
+            if name in counts:
+                n = counts[name]
+                ds = dst.create_dataset(name, shape=(n, *obj.shape[1:]), dtype=obj.dtype,
+                                        maxshape=obj.maxshape, chunks=obj.chunks)
+                if n:
+                    ds[:] = obj[:n]
+            else:
+                dst.create_dataset(name, data=obj[()])
+            dst[name].attrs.update(obj.attrs)
+
+        dst.attrs.update(src.attrs)
+        src.visititems(copy)
+    os.replace(tmp, path)
+
+
+def complete_lengths(f: h5py.File) -> dict[str, int]:
+    """Length of every growable dataset up to the last record complete in its group.
+
+    A kill inside a record can leave a group's datasets at different lengths (``time`` is
+    grown first, then the others one by one; a snapshot's ``offset`` may point past the rows
+    written). Series and exchanges are cut to their shortest dataset; snapshots to the last
+    one whose rows every field holds."""
+    groups: dict[str, dict[str, h5py.Dataset]] = {}
+
+    def visit(name: str, obj: Any) -> None:
+        if isinstance(obj, h5py.Dataset) and obj.maxshape and obj.maxshape[0] is None:
+            groups.setdefault(name.rpartition("/")[0], {})[name.rpartition("/")[2]] = obj
+
+    f.visititems(visit)
+    out: dict[str, int] = {}
+    for group, dsets in groups.items():
+        prefix = f"{group}/" if group else ""
+        if "offset" in dsets and "time" in dsets:          # ragged snapshots
+            offset = dsets["offset"][:]
+            rows = min((d.shape[0] for k, d in dsets.items() if k not in ("time", "offset")),
+                       default=int(offset[-1]))
+            n = min(dsets["time"].shape[0], offset.size - 1)
+            while n > 0 and offset[n] > rows:
+                n -= 1
+            for k in dsets:
+                out[prefix + k] = {"time": n, "offset": n + 1}.get(k, int(offset[n]))
+        else:
+            n = min(d.shape[0] for d in dsets.values())
+            for k in dsets:
+                out[prefix + k] = n
+    return out
+
+
+def repair_run_file(path: str | Path) -> dict[str, Any] | None:
+    """Make the run file of a killed run (SIGKILL, power loss) clean again, or return None if
+    it is clean already.
+
+    Such a file stays flagged "open for write"; SWMR readers (every cosim command) open it,
+    plain HDF5 readers such as ParaView refuse it. It is copied, each group cut to its last
+    complete record (an incomplete one is dropped), the copy replaces it (one rename), the
+    status "running" becomes "killed (repaired)", and the ParaView sidecar is rewritten.
+    Returns the status, the records dropped per dataset and the last time kept per group."""
+    path = Path(path)
+    try:
+        h5py.File(path, "r", locking=False).close()
+        return None
+    except OSError as exc:
+        if "already open for write" not in str(exc):
+            raise
+    with open_run_file(path, "r") as f:
+        if "meta/status" not in f:
+            raise ValueError(f"{path} is not a cosim run file (no /meta/status)")
+        counts = complete_lengths(f)
+        dropped = {k: f[k].shape[0] - n for k, n in counts.items() if f[k].shape[0] > n}
+        status = f["meta/status"][()].decode().strip()
+    rewrite_truncated(path, counts)
+    last: dict[str, float] = {}
+    with open_run_file(path, "r+") as f:
+        if status == "running":
+            status = "killed (repaired)"
+            f["meta/status"][()] = np.bytes_(status.ljust(_STATUS_LEN))
+        for name, n in counts.items():
+            if name.endswith("/time") and n and not name.startswith("coupling/steps"):
+                last[name.rpartition("/")[0]] = float(f[name][n - 1])
+        has_snapshots = any(name.endswith("snapshots/offset") for name in counts)
+    if has_snapshots:
+        from .xdmf import write_xdmf
+
+        write_xdmf(path)
+    return {"status": status, "dropped": dropped, "last_time": last}
 
 
 def _dtype(v: np.ndarray) -> Any:

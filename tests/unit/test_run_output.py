@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from cosim.case import load_case
-from cosim.io.hdf5 import read_snapshots, read_status
+from cosim.io.hdf5 import complete_lengths, read_snapshots, read_status
 from cosim.run import Runner
 from tests.conftest import cosim_cmd, ode_case, run_cosim
 
@@ -226,6 +226,63 @@ def test_a_run_killed_inside_a_record_leaves_a_file_swmr_readers_open(tmp_path, 
         assert f["meta/status"][()].decode().strip() == "running"
         if records:
             np.testing.assert_allclose(f["a/series/time"][:records], 0.1 * np.arange(records))
+
+
+_KILL_IN_A_SNAPSHOT = """
+import os, signal, sys
+import numpy as np
+import cosim.io.hdf5 as h
+w = h.RunWriter(sys.argv[1], "", {"a": 0}, "now")
+rec = lambda t: w.record(t, {"a": {"series": {"x": np.array([t])},
+                                   "snapshot": {"points": np.zeros((3, 2)) + t,
+                                                "p": np.arange(3.0) + t}}}, {})
+for k in range(3):
+    rec(0.1 * k)
+def kill(*args, **kwargs):
+    os.kill(os.getpid(), signal.SIGKILL)
+h._append_rows = kill      # the snapshot's points: time and offset are grown already
+rec(0.3)
+"""
+
+
+def test_cosim_repair_makes_a_killed_run_file_clean_for_any_reader(tmp_path):
+    out = tmp_path / "run.h5"
+    r = subprocess.run([sys.executable, "-c", _KILL_IN_A_SNAPSHOT, str(out)],
+                       capture_output=True, text=True)
+    assert r.returncode == -signal.SIGKILL, r.stderr
+    with pytest.raises(OSError, match="already open for write"):
+        h5py.File(out, "r", locking=False)              # what ParaView meets
+    r = run_cosim("repair", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "repaired" in r.stdout and "a/snapshots to t = 0.2 s" in r.stdout, r.stdout
+    with h5py.File(out, "r", locking=False) as f:         # a plain open now works
+        assert f["meta/status"][()].decode().strip() == "killed (repaired)"
+        np.testing.assert_allclose(f["a/series/time"][:], [0.0, 0.1, 0.2])
+        np.testing.assert_array_equal(f["a/snapshots/offset"][:], [0, 3, 6, 9])
+        np.testing.assert_allclose(f["a/snapshots/p"][6:], [0.2, 1.2, 2.2])
+    assert out.with_suffix(".xdmf").exists()
+    r = run_cosim("repair", str(out))
+    assert r.returncode == 0 and "clean; nothing to repair" in r.stdout, r.stdout
+    r = run_cosim("repair", str(tmp_path / "missing.h5"))
+    assert r.returncode == 2 and "no such run file" in r.stderr, r.stderr
+
+
+def test_complete_lengths_cut_each_group_to_its_last_whole_record(tmp_path):
+    """A record cut short: the series' time is one ahead of x, and the last snapshot's offset
+    points past the rows its points and fields hold."""
+    with h5py.File(tmp_path / "f.h5", "w") as f:
+        grow = lambda name, data: f.create_dataset(name, data=np.asarray(data),
+                                                   maxshape=(None, *np.shape(data)[1:]))
+        grow("a/series/time", [0.0, 0.1, 0.2, 0.3])
+        grow("a/series/x", [[0.0], [0.1], [0.2]])
+        grow("a/snapshots/time", [0.0, 0.1, 0.2])
+        grow("a/snapshots/offset", [0, 3, 6, 9])
+        grow("a/snapshots/points", np.zeros((7, 2)))
+        grow("a/snapshots/p", np.zeros(9))
+        f.create_dataset("meta/status", data=b"running")
+        n = complete_lengths(f)
+    assert n == {"a/series/time": 3, "a/series/x": 3, "a/snapshots/time": 2,
+                 "a/snapshots/offset": 3, "a/snapshots/points": 6, "a/snapshots/p": 6}
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
