@@ -157,6 +157,10 @@ class Settings:
     shifting: float = param(0.0, doc="particle-shifting coefficient D (displacement "
                             "-D dp sum (dp/r)^2 e_ij per step on particles off the free "
                             "surface; 0: off; ~0.002 tried, see README)", ge=0, le=0.05)
+    shifting_scale: Literal["spacing", "displacement"] = param(
+        "spacing", doc="what the shifting coefficient multiplies: 'spacing' (dp, as above) or "
+        "'displacement' (the largest fluid displacement of the sub-step, max|u| dt: Xu, "
+        "Stansby & Laurence 2009; no shift in still water)")
     re_n: float = param(2.1, doc="radius for number density and gradient, in dp", gt=1, le=4)
     re_lap: float = param(3.1, doc="radius for the Laplacian, in dp", gt=1, le=4.5)
     beta: float = param(0.97, doc="free surface if n* < beta n0 ...", gt=0, lt=1)
@@ -803,8 +807,11 @@ class MPSSolver(Solver):
             self.pos[fl] += dt * du
         if self.shift_coef > 0:
             ok = (self.kind == K.FLUID) & ~self.surface & (self.ndens >= s.beta * self.n0)
-            self.pos += K.shifting(self.pos, self.kind, ok, *self._nl, self.re_n,
-                                   self.shift_coef, s.dp)
+            coef = self.shift_coef
+            if s.shifting_scale == "displacement":
+                v = self.vel[fl]
+                coef *= (float(np.sqrt((v ** 2).sum(1).max())) if v.size else 0.0) * dt / s.dp
+            self.pos += K.shifting(self.pos, self.kind, ok, *self._nl, self.re_n, coef, s.dp)
         self._damping(dt)
         if self.body is not None and s.body.keep_out:   # BODY: no centre inside the polygon
             self.body.keep_out(self.pos, self.vel, fl)

@@ -227,3 +227,23 @@ def test_a_stable_step_a_hair_short_of_the_step_leaves_no_sliver():
     m.max_stable_dt = lambda: 0.002 * (1.0 - 9e-10)   # 1.8e-12 s short: above the end test
     m.advance(0.002)
     assert sizes == [pytest.approx(0.002, rel=1e-15)]
+
+
+def test_shifting_scaled_by_the_displacement_is_the_spacing_one_times_max_u_dt_over_dp():
+    """`shifting_scale = "displacement"` (Xu et al. 2009) multiplies the same shift by the
+    sub-step's largest fluid displacement over dp, so it vanishes in still water."""
+    fl = make().kind == 0
+    rng = np.random.default_rng(3)
+    jitter = rng.uniform(-0.1, 0.1, (int(fl.sum()), 2)) * 0.025    # off the lattice
+    moved = {}
+    for name, extra in (("off", {}), ("spacing", {"shifting": 0.01}),
+                        ("displacement", {"shifting": 0.01, "shifting_scale": "displacement"})):
+        m = make(extra)
+        m.pos[fl] += jitter
+        m.advance(1e-3)                                 # one sub-step (dt_max)
+        moved[name] = m.pos[fl].copy()
+        umax = float(np.sqrt((m.vel[fl] ** 2).sum(1)).max())
+    d_spacing = moved["spacing"] - moved["off"]
+    d_disp = moved["displacement"] - moved["off"]
+    assert np.abs(d_spacing).max() > 1e-6          # the jittered lattice is shifted
+    np.testing.assert_allclose(d_disp, d_spacing * umax * 1e-3 / 0.025, rtol=1e-6, atol=1e-13)
