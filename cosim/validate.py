@@ -44,6 +44,16 @@ VALIDATIONS: dict[str, tuple[str, list[str]]] = {
         "MPS dam break wall pressure vs Buchner (2002) P1",
         [str(ROOT / "cases/dam_break/buchner.py")],
     ),
+    "mps-corner-flow": (
+        "MPS wall pressure of a layer turned up a wall vs exact steady potential flow "
+        "(the Buchner impact in isolation; ARGS = --across 10 20 --set JSON)",
+        [str(ROOT / "cases/dam_break/corner_flow.py")],
+    ),
+    "mps-buchner-quasi-steady": (
+        "Buchner P1 in the impact phase vs the steady corner flow of the arriving layer "
+        "(the MPS's own and Ritter's)",
+        [str(ROOT / "cases/dam_break/buchner_quasi_steady.py")],
+    ),
     "floating-box-still": (
         "floating box in still water (MPS): released at its Archimedes draft and 20 % deeper; "
         "draft and roll (dp 10 mm; (a) 5 s, (b) 10 s)",
