@@ -126,7 +126,7 @@ class RunWriter:
         else:
             if not self.path.exists():
                 raise FileNotFoundError(f"cannot continue {self.path}: the file does not exist")
-            self._rewrite_truncated(resume)
+            rewrite_truncated(self.path, resume)
             self._started = True
 
     def _open(self) -> h5py.File:
@@ -160,9 +160,6 @@ class RunWriter:
         with open_run_file(self.path, "r") as f:
             f.visititems(visit)
         return out
-
-    def _rewrite_truncated(self, counts: Mapping[str, int]) -> None:
-        rewrite_truncated(self.path, counts)
 
     # -- records ------------------------------------------------------------------------------
     def record(self, t: float, solvers: Mapping[str, Mapping[str, Any]],
@@ -240,10 +237,11 @@ class RunWriter:
 
 
 def rewrite_truncated(path: Path, counts: Mapping[str, int]) -> None:
-    """Copy the run file, each growable dataset cut to its length at the checkpoint, and
-    put the copy in its place. A killed SWMR writer leaves the file marked as open for
-    writing, so it is read (which SWMR allows) rather than reopened for writing."""
-    tmp = path.with_name(path.name + ".restart.tmp")
+    """Copy the run file, each growable dataset cut to the length in ``counts`` (a
+    checkpoint's, or the last complete record's), and put the copy in its place. A killed
+    SWMR writer leaves the file marked as open for writing, so it is read (which SWMR allows)
+    rather than reopened for writing."""
+    tmp = path.with_name(path.name + ".rewrite.tmp")
     with open_run_file(path, "r") as src, open_run_file(tmp, "w") as dst:
         for name, n in counts.items():
             if name not in src:
@@ -314,14 +312,22 @@ def repair_run_file(path: str | Path) -> dict[str, Any] | None:
     plain HDF5 readers such as ParaView refuse it. It is copied, each group cut to its last
     complete record (an incomplete one is dropped), the copy replaces it (one rename), the
     status "running" becomes "killed (repaired)", and the ParaView sidecar is rewritten.
-    Returns the status, the records dropped per dataset and the last time kept per group."""
+    Returns the status, the records dropped per dataset and the last time kept per group.
+
+    Not for the file of a run that is still going: such a file is flagged only while a
+    record is written, so it is tested four times over 3 s and left alone if it is ever clean.
+    """
+    import time
+
     path = Path(path)
-    try:
-        h5py.File(path, "r", locking=False).close()
-        return None
-    except OSError as exc:
-        if "already open for write" not in str(exc):
-            raise
+    for k in range(4):   # a live run flags the file only while it writes a record
+        try:
+            h5py.File(path, "r", locking=False).close()
+            return None
+        except OSError as exc:
+            if "already open for write" not in str(exc):
+                raise
+        time.sleep(0.5 * k)
     with open_run_file(path, "r") as f:
         if "meta/status" not in f:
             raise ValueError(f"{path} is not a cosim run file (no /meta/status)")
