@@ -91,7 +91,8 @@ def main() -> None:
     scale = math.sqrt(G / H)
     # the layer measured at the section reaches the wall (L - 0.2 m upstream) 0.2 m / U later
     lag = np.where(r["u"] > 0.1, 0.2 / np.maximum(r["u"], 0.1), 0.0) * scale
-    qs_mps = np.interp(ts, ts + lag, quasi_steady(r["h"], r["u"]))
+    arrive = np.maximum.accumulate(ts + lag)      # arrival times, kept increasing for interp
+    qs_mps = np.interp(ts, arrive, quasi_steady(r["h"], r["u"]))
     hr, ur = ritter(L - W, ts / scale, H)
     qs_ritter = quasi_steady(hr, ur)
     exp = read_csv("buchner_2002_dambreak_P1.csv")
@@ -107,8 +108,8 @@ def main() -> None:
         se = (exp[:, 0] >= b0) & (exp[:, 0] < b0 + 0.1)
         pe = exp[se, 1].mean() if se.any() else float("nan")
         print(f"{b0:.1f}-{b0 + 0.1:.1f} | {pe:7.3f} | {r['p1'][sel].mean():6.3f} | "
-              f"{np.interp(b0 + 0.05, ts + lag, r['h']):.3f} "
-              f"{np.interp(b0 + 0.05, ts + lag, r['u']):.2f} {qs_mps[sel].mean():6.3f} | "
+              f"{np.interp(b0 + 0.05, arrive, r['h']):.3f} "
+              f"{np.interp(b0 + 0.05, arrive, r['u']):.2f} {qs_mps[sel].mean():6.3f} | "
               f"{hr[sel].mean():.3f} {ur[sel].mean():.2f} {qs_ritter[sel].mean():6.3f}")
 
 
