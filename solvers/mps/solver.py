@@ -156,7 +156,8 @@ class Settings:
         "'mixed' (velocity divergence + gamma_mixed (n*-n0)/n0)")
     shifting: float = param(0.0, doc="particle-shifting coefficient D (displacement "
                             "-D dp sum (dp/r)^2 e_ij per step on particles off the free "
-                            "surface; 0: off; ~0.002 tried, see README)", ge=0, le=0.05)
+                            "surface; 0: off; ~0.002 tried; 0.05 with shifting_scale "
+                            "'displacement' keeps jets whole, see README)", ge=0, le=0.05)
     shifting_scale: Literal["spacing", "displacement"] = param(
         "spacing", doc="what the shifting coefficient multiplies: 'spacing' (dp, as above) or "
         "'displacement' (the largest fluid displacement of the sub-step, max|u| dt: Xu, "
@@ -578,10 +579,13 @@ class MPSSolver(Solver):
         self.surface = surf
 
     # ------------------------------------------------------------------ time stepping
+    def _max_fluid_speed(self) -> float:
+        v = self.vel[self._fluid()]
+        return float(np.sqrt((v ** 2).sum(1).max())) if v.size else 0.0
+
     def max_stable_dt(self) -> float:
         s = self.settings
-        v = self.vel[self._fluid()]
-        umax = float(np.sqrt((v ** 2).sum(1).max())) if v.size else 0.0
+        umax = self._max_fluid_speed()
         dt = s.dt_max
         if umax > 0:
             dt = min(dt, s.courant * s.dp / umax)
@@ -809,8 +813,7 @@ class MPSSolver(Solver):
             ok = (self.kind == K.FLUID) & ~self.surface & (self.ndens >= s.beta * self.n0)
             coef = self.shift_coef
             if s.shifting_scale == "displacement":
-                v = self.vel[fl]
-                coef *= (float(np.sqrt((v ** 2).sum(1).max())) if v.size else 0.0) * dt / s.dp
+                coef *= self._max_fluid_speed() * dt / s.dp
             self.pos += K.shifting(self.pos, self.kind, ok, *self._nl, self.re_n, coef, s.dp)
         self._damping(dt)
         if self.body is not None and s.body.keep_out:   # BODY: no centre inside the polygon
