@@ -34,7 +34,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))   # this checkout's solvers/
-from common import corner_wall_pressure  # noqa: E402
+from common import corner_wall_pressure, next_substep  # noqa: E402
 
 from cosim.config import build_settings  # noqa: E402
 from solvers.mps import MPSSolver, Settings  # noqa: E402
@@ -54,7 +54,7 @@ def run(n_across: int, extra: dict | None = None, h: float = 0.1, speed: float =
                       "wall_height": 8.0}}
     m = MPSSolver(build_settings(Settings, {**table, **(extra or {})}))
     m.initialize(0.0)
-    fl = m.kind == K.FLUID
+    fl = np.flatnonzero(m.kind == K.FLUID)   # the particles are never reordered
     m.vel[fl, 0] = speed
     wall = np.flatnonzero((m.kind == K.WALL) & (m.pos[:, 0] > length) & (m.pos[:, 1] > -h))
     wall = wall[np.argsort(m.pos[wall, 1])]
@@ -65,14 +65,12 @@ def run(n_across: int, extra: dict | None = None, h: float = 0.1, speed: float =
     steps = 0
     c0 = time.perf_counter()
     while m.time < t_end - 1e-12:
-        left = t_end - m.time
-        dt = left / math.ceil(left / m.max_stable_dt() - 1e-9)
+        dt = next_substep(m, t_end)
         m.advance(dt)
         steps += 1
         if window[0] <= m.time <= window[1] + 1e-12:
             acc += dt * m.p[wall]
             span += dt
-            fl = np.flatnonzero(m.kind == K.FLUID)
             xw = length - m.pos[fl, 0]
             zf = m.pos[fl, 1] + h
             core = (zf > 1.5 * h) & (zf < 4.0 * h) & (xw < 0.6 * h)
@@ -82,7 +80,7 @@ def run(n_across: int, extra: dict | None = None, h: float = 0.1, speed: float =
     exact = corner_wall_pressure(z, h)
     band = z < 4.0 * h
     return {
-        "dp": dp, "n_fluid": int(np.count_nonzero(m.kind == K.FLUID)), "steps": steps,
+        "dp": dp, "n_fluid": int(fl.size), "steps": steps,
         "wall": time.perf_counter() - c0, "z": z, "p": p, "exact": exact,
         "rms": float(np.sqrt(np.mean((p - exact)[band] ** 2))),
         "force": float(np.sum(p[z < 1.0]) * dp * 0.5 / h),   # over rho U^2 h (exact 1)
