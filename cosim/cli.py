@@ -179,8 +179,9 @@ def _run(args: argparse.Namespace) -> int:
     except Stopped as exc:   # asked for: not an error
         print(f"cosim: {exc}", file=sys.stderr)
         return 128 + exc.signum
-    except RankLost as exc:
-        return _fail(transport, ranks, f"the run stopped: {exc}", EXIT_FAILED, report=False)
+    except RankLost as exc:   # PeerDiverged too: the rank that failed has said why
+        return _fail(transport, ranks, f"the run stopped: {exc}", EXIT_FAILED, report=False,
+                     quiet=exc.reported)
     except CosimError as exc:
         return _fail(transport, ranks, f"the run stopped: {exc}", EXIT_FAILED)
     except Exception as exc:
@@ -192,10 +193,15 @@ def _run(args: argparse.Namespace) -> int:
         raise
 
 
-def _fail(transport, ranks: int, message: str, code: int, report: bool = True) -> int:
+def _fail(transport, ranks: int, message: str, code: int, report: bool = True,
+          quiet: bool = False) -> int:
+    """Print ``message`` and exit with ``code``; under MPI, tell the other ranks first
+    (``report``) and leave at once. ``quiet``: another rank has printed the cause already, so
+    the run ends with one message."""
     if ranks > 1:
         who = transport.describe(transport.rank)
-        print(f"cosim: error on {who}: {message}", file=sys.stderr, flush=True)
+        if not quiet:
+            print(f"cosim: error on {who}: {message}", file=sys.stderr, flush=True)
         if report:
             transport.report_failure(message)
         sys.stdout.flush()

@@ -24,7 +24,8 @@ of the destination solver, so results are bit for bit those of a single process.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -61,6 +62,18 @@ class Transport:
 
     def barrier(self) -> None:
         pass
+
+    def announce_divergence(self, message: str) -> None:
+        """Tell the other ranks that a solver here diverged: their next wait raises
+        :class:`~cosim.errors.PeerDiverged`, so that every rank undoes the step and the ranks
+        write the last good state together."""
+
+    @contextmanager
+    def ending(self) -> Iterator[None]:
+        """The ranks write the last good state together: within this block a divergence
+        announced by another rank no longer interrupts a wait (every rank is ending already);
+        a rank that dies or raises still does."""
+        yield
 
 
 LOCAL = Transport()

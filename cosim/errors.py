@@ -74,7 +74,24 @@ class CouplingError(CosimError):
 
 
 class RankLost(CosimError):
-    """Another MPI rank died or raised; the message names the rank and the cause."""
+    """Another MPI rank died or raised; the message names the rank and the cause.
+
+    ``reported`` is true when that rank printed its own message before it failed (so this rank
+    need not print it again)."""
+
+    def __init__(self, message: str, *, reported: bool = False):
+        self.reported = reported
+        super().__init__(message)
+
+
+class PeerDiverged(RankLost):
+    """A solver on another MPI rank diverged. This rank undoes its step too and joins in writing
+    the last good state, which the failing rank reports; ``cause`` is that rank's error as
+    ``"Type: message"`` (the run file's status, as in one process)."""
+
+    def __init__(self, message: str, *, cause: str):
+        self.cause = cause
+        super().__init__(message, reported=True)
 
 
 class Stopped(CosimError):

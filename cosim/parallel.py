@@ -4,7 +4,9 @@ Imported only when the process runs under an MPI launcher with more than one ran
 run never needs mpi4py. Every blocking operation is a polling loop that also watches for
 
 - an error report from another rank (tag ``ERR``): raised here as :class:`RankLost` with that
-  rank's message, and
+  rank's message, or, when a solver on that rank diverged, as :class:`PeerDiverged`, so that
+  every rank undoes the step and joins in writing the last good state (the failing rank would
+  otherwise wait for the others' part of it while they wait for its interface data), and
 - the death of another rank (its process gone or a zombie, checked through its PID when the
   ranks share a host): raised as :class:`RankLost` naming the rank,
 
@@ -32,10 +34,12 @@ import os
 import select
 import socket
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from .coupling import Transport
-from .errors import RankLost
+from .errors import PeerDiverged, RankLost
 
 DATA, COLL, ERR = 11, 12, 99
 CMA_THRESHOLD = "4096"  # bytes; below it MPICH sends eagerly (whole message in one cell)
@@ -100,6 +104,8 @@ class MPITransport(Transport):
         self.poll, self.spin, self.liveness_interval = poll, spin, liveness_interval
         self.labels: dict[int, str] = {}
         self._pending: list[Any] = []  # requests of sends the receivers have not taken yet
+        self._ending = False  # inside ending(): a peer's divergence no longer interrupts
+        self._abandoned: list[Any] = []  # sends of a failed step (kept alive, never waited on)
         me = (socket.gethostname(), os.getpid())
         self._bell = _open_doorbell(me[1])
         self.peers = self.comm.allgather(me)  # everyone is alive at start-up
@@ -138,10 +144,14 @@ class MPITransport(Transport):
     def _watch(self, peer: int | None) -> None:
         """Raise RankLost if any rank reported an error, or if ``peer`` died."""
         status = self.MPI.Status()
-        if self.comm.Iprobe(source=self.MPI.ANY_SOURCE, tag=ERR, status=status):
+        while self.comm.Iprobe(source=self.MPI.ANY_SOURCE, tag=ERR, status=status):
             src = status.Get_source()
-            msg = self.comm.recv(source=src, tag=ERR)
-            raise RankLost(f"{self.describe(src)} failed: {msg}")
+            kind, msg = self.comm.recv(source=src, tag=ERR)
+            if kind == "diverged":
+                if self._ending:
+                    continue  # it diverged too, and is ending with us
+                raise PeerDiverged(f"{self.describe(src)} diverged: {msg}", cause=msg)
+            raise RankLost(f"{self.describe(src)} failed: {msg}", reported=True)
         for r in ([peer] if peer is not None else [p for p in range(self.size) if p != self.rank]):
             host, pid = self.peers[r]
             if host == self._host and not _alive(pid):
@@ -227,17 +237,35 @@ class MPITransport(Transport):
     # -- failure ------------------------------------------------------------------------------
     def report_failure(self, message: str, wait: float = 2.0) -> None:
         """Tell every other rank that this one failed, waiting at most ``wait`` seconds."""
+        reqs = self._tell_all(("failed", message))
+        deadline = time.monotonic() + wait
+        while reqs and time.monotonic() < deadline:
+            reqs = [q for q in reqs if not q.Test()]
+            time.sleep(0.005)
+
+    def announce_divergence(self, message: str) -> None:
+        self._pending.extend(self._tell_all(("diverged", message)))
+
+    @contextmanager
+    def ending(self) -> Iterator[None]:
+        # the sends of the step that failed are never taken: flush() must not wait for them
+        self._abandoned, self._pending = self._pending, []
+        self._ending = True
+        try:
+            yield
+        finally:
+            self._ending = False
+
+    def _tell_all(self, report: tuple[str, str]) -> list[Any]:
+        """Post ``report`` on the ERR tag to every other rank that is alive; the requests."""
         reqs = []
         for r in range(self.size):
             if r != self.rank:
                 host, pid = self.peers[r]
                 if host != self._host or _alive(pid):
-                    reqs.append(self.comm.isend(message, dest=r, tag=ERR))
+                    reqs.append(self.comm.isend(report, dest=r, tag=ERR))
                     self._ring(r)
-        deadline = time.monotonic() + wait
-        while reqs and time.monotonic() < deadline:
-            reqs = [q for q in reqs if not q.Test()]
-            time.sleep(0.005)
+        return reqs
 
 
 def _doorbell_address(pid: int) -> str:

@@ -15,7 +15,14 @@ from typing import Any
 
 from .case import Case, steps_per
 from .coupling import LOCAL, Coupling, Transport
-from .errors import CosimError, CouplingError, SettingsError, SolverDiverged, Stopped
+from .errors import (
+    CosimError,
+    CouplingError,
+    PeerDiverged,
+    SettingsError,
+    SolverDiverged,
+    Stopped,
+)
 from .io import RunWriter, read_checkpoint, write_checkpoint
 
 Progress = Callable[[int, int, float], None]
@@ -109,10 +116,12 @@ class Runner:
                 good = c.save_state() if self.keep_last_good else None
                 try:
                     c.advance(dt)
-                except (SolverDiverged, CouplingError) as exc:
+                except (SolverDiverged, CouplingError, PeerDiverged) as exc:
+                    if not isinstance(exc, PeerDiverged):
+                        self.transport.announce_divergence(_status_of(exc))
                     if good is not None:
                         c.restore_state(good)
-                        self._keep_last_good(exc, step, toml, ck_path)
+                        self._keep_last_good(step, toml, ck_path)
                     raise
                 c.time = t1
                 if self.writer is not None:
@@ -130,7 +139,7 @@ class Runner:
             status = "finished"
             step = n_steps
         except CosimError as exc:
-            status = f"{type(exc).__name__}: {exc}"
+            status = _status_of(exc)
             raise
         except BaseException as exc:
             status = f"failed: {type(exc).__name__}: {exc}"
@@ -183,17 +192,22 @@ class Runner:
                 states={str(r): s for r, s in enumerate(states)},
             )
 
-    def _keep_last_good(self, exc: Exception, step: int, toml: str, ck_path: Path) -> None:
-        """After a failed step: record the last good state and checkpoint it."""
+    def _keep_last_good(self, step: int, toml: str, ck_path: Path) -> None:
+        """After a failed step, on every rank (each has undone the step): record the last good
+        state and checkpoint it, then wait until every rank has got here, so that no rank ends
+        the run before the writer has written it."""
         t = self.case.case.t_start + step * self.case.case.dt
-        try:
-            if t != self._last_record:  # not already recorded at the last output time
-                self._record(t)
-            self._checkpoint(
-                ck_path.with_name(ck_path.name.replace(".ckpt", ".lastgood.ckpt")), t, step, toml
-            )
-        except CosimError:
-            pass  # the other rank is gone: the run file up to the last flush is what we keep
+        with self.transport.ending():
+            try:
+                if t != self._last_record:  # not already recorded at the last output time
+                    self._record(t)
+                self._checkpoint(
+                    ck_path.with_name(ck_path.name.replace(".ckpt", ".lastgood.ckpt")), t, step,
+                    toml,
+                )
+                self.transport.barrier()
+            except CosimError:
+                pass  # a rank is gone: the run file up to the last flush is what we keep
 
     def _catch_stop_signals(self) -> Callable[[], None]:
         """On one process, SIGTERM and SIGINT stop the run at the end of the current step (a
@@ -262,6 +276,11 @@ class Runner:
                 "the checkpoint was written with a different case.dt or case.t_start",
                 source=str(self.restart),
             )
+
+
+def _status_of(exc: CosimError) -> str:
+    """The run file's status after ``exc``: the failing solver's error, on every rank."""
+    return exc.cause if isinstance(exc, PeerDiverged) else f"{type(exc).__name__}: {exc}"
 
 
 def _now() -> str:

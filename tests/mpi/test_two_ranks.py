@@ -10,6 +10,8 @@ import time
 
 import pytest
 
+from cosim.io import read_checkpoint
+from cosim.io.hdf5 import read_status
 from tests.conftest import cosim_cmd, mpirun, ode_case, run_cosim
 from tests.unit.test_run_output import assert_same_run_files
 
@@ -48,10 +50,38 @@ def test_exception_on_one_rank_ends_both_with_its_message(write_case, tmp_path, 
     rank = 0 if where == "a_extra" else 1
     assert f"error on rank {rank}" in r.stderr
     assert "injected crash" in r.stderr
-    other = 1 - rank
-    # the other rank says why it stops (unless the launcher ended it first)
-    assert (f"error on rank {other}" in r.stderr and f"rank {rank} (solver" in r.stderr) or \
-        "BAD TERMINATION" in (r.stdout + r.stderr)
+    # one message: the other rank ends without repeating it
+    assert r.stderr.count("cosim: error") == 1, r.stderr
+
+
+@pytest.mark.parametrize("scheme", ["serial", "parallel", "implicit"])
+@pytest.mark.parametrize("rank", [0, 1])
+def test_divergence_on_one_rank_ends_both_and_keeps_the_last_good_state(
+        write_case, tmp_path, rank, scheme):
+    """The failing rank waited for the other's part of the last good state while the other
+    waited for its interface data: both slept for ever. Now both undo the step, the last good
+    state is written as in one process, and the run ends with one message."""
+    where = "a_extra" if rank == 0 else "b_extra"
+    case = write_case(ode_case(t_end=1.0, interval=0.2, scheme=scheme,
+                               **{where: "fail_at = 0.405"}))
+    one, two = tmp_path / "one.h5", tmp_path / "two.h5"
+    r1 = run_cosim("run", str(case), "-o", str(one), "-q")
+    assert r1.returncode == 1, r1.stderr
+    start = time.monotonic()
+    r2 = mpi_cosim("run", str(case), "-o", str(two), "-q", timeout=60)
+    assert time.monotonic() - start < 20
+    assert r2.returncode == 1, r2.stderr
+    assert "Traceback" not in r2.stderr
+    lines = [ln for ln in r2.stderr.splitlines() if ln.startswith("cosim: error")]
+    solver = "a" if rank == 0 else "b"
+    assert len(lines) == 1, r2.stderr
+    assert f"rank {rank} (solver {solver})" in lines[0]
+    assert f"solver '{solver}'" in lines[0] and "injected failure" in lines[0]
+    assert_same_run_files(one, two)
+    assert read_status(two) == read_status(one)
+    for path in (one, two):
+        ck = read_checkpoint(path.with_name(path.stem + ".lastgood.ckpt.h5"))
+        assert ck["step"] == 40 and abs(ck["time"] - 0.4) < 1e-12
 
 
 @pytest.mark.parametrize("victim", [0, 1])
