@@ -155,7 +155,8 @@ def _run(args: argparse.Namespace) -> int:
             labels: dict[int, list[str]] = {}
             for n, r in runner.coupling.ranks.items():
                 labels.setdefault(r, []).append(n)
-            transport.labels = {r: "solver " + ", ".join(v) for r, v in labels.items()}
+            transport.labels = {r: ("solver " + ", ".join(labels[r])) if r in labels
+                                else "no solver" for r in range(transport.size)}
             if rank == 0:
                 layout = ", ".join(f"{transport.describe(r)} pid {transport.peers[r][1]}"
                                    for r in range(transport.size))

@@ -136,6 +136,10 @@ class Runner:
                     self.progress(done, n_steps, t1)
                 if self._stop_signal and done < n_steps:
                     self._stop(t1, done, n_steps, toml, ck_path)
+            # A rank whose solvers finish first (or that has none) must not leave before the
+            # writer has taken its records: it would sit in MPI_Finalize, alive, with its sends
+            # never delivered, and the writer would wait for them for ever.
+            self.transport.barrier()
             status = "finished"
             step = n_steps
         except CosimError as exc:

@@ -10,9 +10,9 @@ import time
 
 import pytest
 
-from cosim.io import read_checkpoint
+from cosim.io import read_checkpoint, read_snapshots
 from cosim.io.hdf5 import read_status
-from tests.conftest import cosim_cmd, mpirun, ode_case, run_cosim
+from tests.conftest import ODE_MATRIX, cosim_cmd, mpirun, ode_case, run_cosim
 from tests.unit.test_run_output import assert_same_run_files
 
 pytestmark = pytest.mark.mpi
@@ -121,3 +121,30 @@ def test_sigkill_of_one_rank_ends_the_other_within_10_s(write_case, tmp_path, vi
     # either the surviving rank reports the loss itself, or the launcher reports the killed
     # process (whose pid the layout line maps to its rank) and ends the other
     assert f"rank {victim} (solver" in rest_err or f"PID {pids[victim]}" in text, text
+
+
+def test_a_rank_without_a_solver_waits_for_the_writer(write_case, tmp_path):
+    """A one-solver case under two ranks: rank 1 has nothing to step, so it used to finish at
+    once and sit in MPI_Finalize, alive, while its records were still undelivered; the writer
+    then waited for them for ever (the exit flush gives up after 10 s, so the run lasts 11 s)."""
+    case = write_case(f"""
+[case]
+t_end = 11.0
+dt = 0.02
+
+[solvers.a]
+type = "ode"
+matrix = {ODE_MATRIX}
+x0 = [1.0, 0.0, 0.5]
+own = [0, 1, 2]
+sleep = 0.02
+
+[output]
+interval = 0.2
+""")
+    out = tmp_path / "one.h5"
+    r = mpi_cosim("run", str(case), "-o", str(out), "-q", timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert "rank 1 (no solver)" in r.stderr
+    assert read_status(out) == "finished"
+    assert read_snapshots(out, "a")[-1][0] == pytest.approx(11.0)
