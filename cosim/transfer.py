@@ -22,6 +22,7 @@ from .config import build_settings, param
 from .errors import CouplingError, SettingsError
 from .interface import Interface
 from .registry import Registry
+from .threads import one_blas_thread
 
 transfers = Registry("transfer operator")
 
@@ -237,13 +238,15 @@ def _lowpass_matrix(s_bytes: bytes, cutoff: float, stop: float) -> np.ndarray:
     nmax = min(int(np.floor(2.0 * (b - a) / shortest + 1e-9)), n - 1)
     modes = np.arange(nmax + 1)
     basis = np.cos(np.pi * np.outer(s - a, modes) / (b - a))
-    project = np.linalg.pinv(basis)  # least-squares coefficients of the modes
-    if shortest < cutoff:
-        k = np.pi * modes / (b - a)
-        kc, ks = 2.0 * np.pi / cutoff, 2.0 * np.pi / stop
-        frac = np.clip((k - kc) / (ks - kc), 0.0, 1.0)
-        project = (np.cos(0.5 * np.pi * frac) ** 2)[:, None] * project
-    out = basis @ project
+    # an SVD and a thin matrix product: their bits would depend on the BLAS thread count
+    with one_blas_thread():
+        project = np.linalg.pinv(basis)  # least-squares coefficients of the modes
+        if shortest < cutoff:
+            k = np.pi * modes / (b - a)
+            kc, ks = 2.0 * np.pi / cutoff, 2.0 * np.pi / stop
+            frac = np.clip((k - kc) / (ks - kc), 0.0, 1.0)
+            project = (np.cos(0.5 * np.pi * frac) ** 2)[:, None] * project
+        out = basis @ project
     out.setflags(write=False)
     return out
 

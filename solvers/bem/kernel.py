@@ -38,6 +38,8 @@ from typing import Literal
 import numpy as np
 import scipy.linalg
 
+from cosim.threads import one_blas_thread
+
 from . import _kernels, _reference
 
 Backend = Literal["numba", "numpy"]
@@ -338,7 +340,8 @@ class MixedBVP:
                     Rphi[j] = float(tangent[i] @ normal[j]) * Dmat[i]
                     Rq[j] = 0.0
         self.A, self.Rphi, self.Rq = A, Rphi, Rq
-        self.lu = scipy.linalg.lu_factor(A, check_finite=False)
+        with one_blas_thread():
+            self.lu = scipy.linalg.lu_factor(A, check_finite=False)
 
     def solve(self, phi_known, q_known):
         """Solve for the missing half of the boundary data.

@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
+from cosim.threads import one_blas_thread
+
 from . import _bem, _kernels
 from .geometry import FREE, Boundary, d_ds
 
@@ -88,7 +90,8 @@ class LinearSolver:
 
     def factor(self, A: np.ndarray, nodes: np.ndarray | None = None) -> None:
         try:
-            self.lu = sla.lu_factor(A, check_finite=False)
+            with one_blas_thread():
+                self.lu = sla.lu_factor(A, check_finite=False)
         except (ValueError, np.linalg.LinAlgError) as exc:
             raise SolveFailed(f"LU factorisation failed: {exc}") from None
         self.lu_nodes = None if nodes is None else np.array(nodes, dtype=float)
@@ -131,7 +134,8 @@ class LinearSolver:
             x, its, ok = self._refine(A, b)
             self.iterations += its
             if not ok:
-                x = sla.solve(A, b)
+                with one_blas_thread():
+                    x = sla.solve(A, b)
                 self.stale = True
             elif its > self.refactor_iterations:
                 self.stale = True
@@ -145,7 +149,8 @@ class LinearSolver:
             x, _, ok = self._refine(A, b)
             if ok:
                 return x
-        return sla.solve(A, b)
+        with one_blas_thread():
+            return sla.solve(A, b)
 
 
 def solve(bnd: Boundary, phi_d: np.ndarray, q_n: np.ndarray, lin: LinearSolver,

@@ -1,9 +1,6 @@
-"""Issue 7: the hybrid wave channel as two MPI ranks (MPS on rank 0, the linear BEM on rank 1)
-writes the same run file, bit for bit, as one process; a rank killed part-way is recovered
-from the last checkpoint to the same final output.
-
-Both runs use one thread per rank (``--threads 1``): bit-for-bit equality needs the same
-thread counts, since threaded BLAS reductions may add in another order.
+"""The hybrid wave channel as two MPI ranks (MPS on rank 0, the linear BEM on rank 1) writes the
+same run file, bit for bit, as one process on one or two threads; a rank killed part-way is
+recovered from the last checkpoint to the same final output.
 """
 
 import re
@@ -32,17 +29,23 @@ def short(case: Path, tmp: Path, t_end: float, interval: float) -> Path:
     return out
 
 
-@pytest.mark.parametrize(("name", "t_end", "interval"), [("demo_mps.toml", 0.06, 0.02),
+@pytest.mark.parametrize(("name", "t_end", "interval"), [("demo_mps.toml", 0.1, 0.02),
                                                          ("demo.toml", 0.2, 0.1)])
 def test_two_rank_hybrid_equals_one_process_bit_for_bit(tmp_path, name, t_end, interval):
+    """Also across thread counts: one process on two BLAS and numba threads gives the bits of
+    two ranks on one thread each (the factorisations run on one BLAS thread, cosim.threads;
+    before that the low-pass filter's SVD already differed at the first step)."""
     case = short(CASES / name, tmp_path, t_end, interval)
-    one, two = tmp_path / "one.h5", tmp_path / "two.h5"
+    one, two, wide = tmp_path / "one.h5", tmp_path / "two.h5", tmp_path / "wide.h5"
     r1 = run_cosim("run", str(case), "-o", str(one), "-q", "--threads", "1", timeout=600)
     assert r1.returncode == 0, r1.stderr
     r2 = mpi_cosim("run", str(case), "-o", str(two), "-q", "--threads", "1", timeout=600)
     assert r2.returncode == 0, r2.stderr
     assert "rank 0 (solver upper)" in r2.stderr and "rank 1 (solver lower)" in r2.stderr
     assert_same_run_files(one, two)
+    r3 = run_cosim("run", str(case), "-o", str(wide), "-q", "--threads", "2", timeout=600)
+    assert r3.returncode == 0, r3.stderr
+    assert_same_run_files(one, wide)
 
 
 def test_restart_after_a_killed_rank_reaches_the_uninterrupted_output(write_case, tmp_path):
