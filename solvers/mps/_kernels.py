@@ -337,7 +337,7 @@ def divergence_slip(pos, vel, kind, indptr, indices, re, coef):
     on the lattice, more off it) at the frequency U/dp although the flow is tangential; the PPE
     turns the compressive half into pressure pulses that push the particle back and up (the
     expansive half is clipped): a drag and lift on the fluid at the wall (solvers/mps/README.md,
-    Buchner, session 4). A fluid particle's own neighbour set is not used for the normal: it
+    Boundaries). A fluid particle's own neighbour set is not used for the normal: it
     is as asymmetric as the divergence (tilted by the same offset).
     """
     n = pos.shape[0]

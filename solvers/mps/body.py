@@ -100,7 +100,7 @@ class BodySettings:
     pressure_offset: float = param(
         0.5, doc="add pressure_offset rho g dp to the load on wetted pieces: the MPS pressure "
         "is zero on the top fluid row, half a spacing below the free surface its particles "
-        "stand for (solvers/mps/README.md, known problems), so every wetted pressure is "
+        "stand for (solvers/mps/README.md, Limits), so every wetted pressure is "
         "rho g dp/2 short; set 0 once the zero-pressure surface is moved up", ge=0, le=2)
     layers: int = param(4, doc="particle layers inside the boundary (1 wall + dummies); "
                         "3 or more cover the Laplacian's radius 3.1 dp", ge=1, le=8)

@@ -68,8 +68,7 @@ class MatchingSettings:
         "differs from the line's by -zeta a, whose period mean omega^2 <zeta^2> is second "
         "order like the kinetic head ke and largest where the row oscillates most (under the "
         "plunger: +0.014 m^2/s^2 at x = 0 against +0.004 at x > 0.5 m, dp = 5 mm), so 'row' "
-        "hands the lower region a head biased high there and the row sinks "
-        "(cases/wave_channel/README.md, session 5)")
+        "hands the lower region a head biased high there and the row sinks")
     row_velocity: Literal["hold", "ramp", "extrapolate"] = param(
         "hold", doc="the row's velocity over a coupling step from the u_z handed to it: "
         "'hold' that value over the whole step (its change falls in the first sub-step, an "
@@ -87,8 +86,8 @@ class MatchingSettings:
         "dp^2/dt^2) resists. Measured (layer driven by the exact u_z, 6 s, dp = 20 mm), head at "
         "the row / surface against the exact: 1: 1.12 / 1.00; 0.3: 1.12 / 1.00; 0.1: 1.10 / "
         "0.99; 0.03: 1.06 / 0.99; 0: 1.05 / 0.965, and the fluid next to a still row then "
-        "drifts to n/n0 - 1 = -1 % (0.03: -0.5 %). Experiment, not a fix: "
-        "cases/wave_channel/README.md, session 4", ge=0, le=1)
+        "drifts to n/n0 - 1 = -1 % (0.03: -0.5 %). The case (b) files of the wave channel "
+        "set 0", ge=0, le=1)
     near_row_shifting: bool = param(
         False, doc="particle shifting (MPS shifting > 0) also on the fluid whose number density "
         "counts a particle of the matching group (the fluid within re_n of the row or its "
@@ -105,7 +104,7 @@ class MatchingSettings:
         "row's acceleration (its added-mass pressure) is an impulse in the first sub-step, "
         "which the end value misses: the layer driven by the exact u_z of a 1.5 m standing "
         "wave gave the head at the row 1.61x the exact one with 'end', 4 sub-steps per "
-        "step (cases/wave_channel/README.md, session 3)")
+        "step")
 
 
 @dataclass

@@ -30,7 +30,7 @@ from cosim.config import param
 from cosim.waves import oscillation
 
 from . import _kernels as K
-from . import body as B  # BODY (issue 8): floating rigid body
+from . import body as B  # BODY: floating rigid body
 from .geometry import (
     GROUP_FIXED,
     GROUP_LEFT_END,
@@ -126,8 +126,8 @@ class Settings:
         "for a linear field on a truncated neighbourhood such as the free surface; the lownoise "
         "default); 'conservative' ('symmetric', the negative adjoint of the PPE's divergence, "
         "with the inverse moment matrix applied on the free-surface particles only, where p_i "
-        "= 0 and the pair sum is the one-sided (p_j - p_i) sum; session 6, README 'Known "
-        "problems'); the last five give the dummies a pressure")
+        "= 0 and the pair sum is the one-sided (p_j - p_i) sum); the last five give the dummies "
+        "a pressure")
     correction_min: float = param(0.45, doc="'corrected' gradient: no correction where the "
                                   "moment matrix's smaller eigenvalue is below this (1 on the "
                                   "full lattice, 0.5 on a flat free surface, 0 for collinear "
@@ -138,12 +138,11 @@ class Settings:
     repulsion: float = param(1.0, doc="'stabilised'/'corrected' gradient: the short-range "
                              "repulsion is 2 max(repulsion (p_i - p_hat_i), floor) "
                              "sum_(r<dp) (dp/r - 1) e_ij/r_ij; this is its factor on the "
-                             "pressure difference (in units of the offset form's; 4 made the "
-                             "dam-break impacts splash, see README)", gt=0)
+                             "pressure difference (in units of the offset form's; 4 throws the "
+                             "fluid off the wall at dam-break impacts)", gt=0)
     repulsion_floor: float = param(8.0, doc="'stabilised'/'corrected' gradient: lower bound "
                                    "of the repulsion's pressure scale, in rho g dp (sets it "
-                                   "in still water and on the free surface, where p = 0; 8 = "
-                                   "the former 4 x 2)", ge=0)
+                                   "in still water and on the free surface, where p = 0)", ge=0)
     surface_gradient: bool = param(True, doc="free-surface fluid particles: add the normal "
                                    "part of the pressure gradient once more (the one-sided sum "
                                    "gives half the normal gradient of a linear field: the top "
@@ -156,8 +155,8 @@ class Settings:
         "'mixed' (velocity divergence + gamma_mixed (n*-n0)/n0)")
     shifting: float = param(0.0, doc="particle-shifting coefficient D (displacement "
                             "-D dp sum (dp/r)^2 e_ij per step on particles off the free "
-                            "surface; 0: off; ~0.002 tried; 0.05 with shifting_scale "
-                            "'displacement' keeps jets whole, see README)", ge=0, le=0.05)
+                            "surface; 0: off; 0.01, or 0.05 with shifting_scale "
+                            "'displacement', keeps thin jets whole)", ge=0, le=0.05)
     shifting_scale: Literal["spacing", "displacement"] = param(
         "spacing", doc="what the shifting coefficient multiplies: 'spacing' (dp, as above) or "
         "'displacement' (the largest fluid displacement of the sub-step, max|u| dt: Xu, "
@@ -175,18 +174,18 @@ class Settings:
         "(the term is then a spring of frequency sqrt(gamma)/dt = 1/tau, whatever the "
         "sub-step), dt/tau without (a relaxation at the rate 1/tau); capped at 1. gamma_mixed "
         "= 0.05 at dp = 20 mm, dt = 1 ms (and dp = 5 mm, dt = 0.5 ms) is 0.099 with the kick, "
-        "0.44 without; README 'Known problems' (session 6)", ge=0)
+        "0.44 without", ge=0)
     density_kick: bool = param(
         True, doc="mixed source: the density term's pressure acts on the velocity as well as "
-        "on the positions (true, the scheme of sessions 1-5); false: it only moves the "
+        "on the positions (true); false: it only moves the "
         "particles (one more solve with the same matrix), so the density correction puts no "
-        "velocity of order gamma (n*-n0)/n0 dp/dt into the fluid; README 'Known problems'")
+        "velocity of order gamma (n*-n0)/n0 dp/dt into the fluid")
     density_gradient: Literal["same", "symmetric"] = param(
         "same", doc="mixed source: the gradient the density term's pressure acts through: "
         "'same' (the configured gradient, one pressure), or 'symmetric' (its own solve; the "
         "momentum-conserving pair form, -D^T of the PPE divergence, so the density term's "
         "restoring pressure does no net work round a cycle; the divergence part keeps the "
-        "configured gradient); README 'Known problems'")
+        "configured gradient)")
     gamma_mixed: float = param(0.05, doc="lownoise: weight of the density term of the mixed "
                                "source", ge=0, le=1)
     alpha: float = param(1e-9, doc="quasi-compressibility (PPE diagonal alpha/dt^2 p); "
@@ -199,17 +198,17 @@ class Settings:
         "builds its pressure at the acoustic rate, bounded near rho c_s du, instead of "
         "rho du dp/dt within one sub-step (the density term is then weighted by "
         "D/(D + 1/c_s^2), D = dt^2 times the Laplacian's lattice diagonal). It acts where "
-        "c_s dt < dp (short sub-steps, i.e. violent flow). NOT stable in still water below "
-        "about 100 m/s at dp = 10 mm (hydrostatic RMS error 56 % with 70 m/s, 1.0 % with "
-        "150 m/s), so off by default; see solvers/mps/README.md (Buchner)", unit="m/s", ge=0)
+        "c_s dt < dp (short sub-steps, i.e. violent flow). Unstable in still water below "
+        "about 100 m/s at dp = 10 mm, so off by default (solvers/mps/README.md, Limits)",
+        unit="m/s", ge=0)
     wall_slip: bool = param(
         False, doc="mixed source: free-slip walls in the velocity divergence (in a pair of a "
         "fluid and a wall particle only the relative velocity along the wall particle's "
         "normal counts). Off: the full relative velocity, so fluid sliding at U over the wall "
         "particles sees a divergence (a few per cent of U/dp) that oscillates with its offset "
         "along the wall; the PPE rectifies it into a drag and lift on the fluid at the wall, "
-        "which shears and dilates a thin layer (Buchner run-up). Opt-in: Martin & Moyce and "
-        "the P1 figures do not improve; solvers/mps/README.md, session 4")
+        "which shears and dilates a thin layer (Buchner run-up). Opt-in: with it the Martin & "
+        "Moyce front leads the experiment by 17 % instead of 15 %")
     clip_negative: bool = param(True, doc="set negative pressures to zero after the solve")
     collision_distance: float = param(0.5, doc="collision model acts below this distance, in dp",
                                       ge=0, lt=1)
@@ -221,14 +220,13 @@ class Settings:
     amg_reuse: int = param(100, doc="reuse the AMG hierarchy over this many solves (rebuilt "
                           "earlier when the CG iteration count doubles)", gt=0)
     amg_strength: float = param(0.05, doc="strength-of-connection threshold of the AMG "
-                                "aggregation (|a_ij| >= theta sqrt(a_ii a_jj)); 0.05 halved "
-                                "the CG iterations against 0 (solvers/mps/README.md, "
-                                "throughput)", ge=0, lt=1)
+                                "aggregation (|a_ij| >= theta sqrt(a_ii a_jj)); 0.05 needs half "
+                                "the CG iterations of 0", ge=0, lt=1)
     amg_blocks: int = param(1, doc="Gauss-Seidel blocks of the AMG cycle's finest level "
                             "(Gauss-Seidel within a block, Jacobi between blocks): that level "
                             "then runs on as many numba threads. The result depends on this "
                             "number, not on the thread count; 1 is the plain sweep. 2 on 2 "
-                            "threads: solve 1.5x faster (solvers/mps/README.md, throughput)",
+                            "idle threads: the solve is 1.5x faster",
                             ge=1, le=64)
     skin: float = param(0.3, doc="Verlet skin of the neighbour list, in dp", ge=0)
     tank: TankSettings = param(TankSettings(), doc="tank geometry")
@@ -237,8 +235,8 @@ class Settings:
     damping: DampingSettings = param(DampingSettings(), doc="damping zone")
     matching: MatchingSettings = param(MatchingSettings(), doc="matching row's pressure "
                                        "(hybrid; see solvers/mps/matching.py)")
-    body: B.BodySettings = param(B.BodySettings(), doc="floating rigid body (BODY, issue 8; "
-                                 "see solvers/mps/body.py)")
+    body: B.BodySettings = param(B.BodySettings(), doc="floating rigid body (see "
+                                 "solvers/mps/body.py)")
     gauges: tuple[float, ...] = param((), doc="x of wave gauges (free-surface elevation)",
                                       unit="m")
     probes: tuple[tuple[float, float], ...] = param(
@@ -247,17 +245,15 @@ class Settings:
     jitter: float = param(
         0.0, doc="random displacement of every fluid particle at the start, uniform in "
         "+-jitter/2 dp in x and z (0: the exact lattice). For ensembles: a run of violent or "
-        "long flow is chaotic in its particles, so one run is one draw; 1e-6 moves the coarse "
-        "hybrid channel's RMS at t = 3 s by 1.7 points (standard deviation, session 11)",
+        "long flow is chaotic in its particles, so one run is one draw (docs/validation.md, "
+        "ensembles)",
         ge=0, lt=0.5)
     seed: int = param(0, doc="seed of the random generator of jitter", ge=0)
     probe_sample: Literal["mean", "end"] = param(
         "mean", doc="what the series 'probe_p' records after each advance (coupling step): "
         "'mean' the probes' pressure averaged in time over its sub-steps (a transducer "
         "integrates in time; the sub-steps' pressure noise is not aliased into the output), "
-        "'end' the value after the last sub-step. Buchner dam break at 10 mm, P1: the RMS "
-        "difference from a fine delta-SPH solution is 0.111 rho g H with 2.5 ms means "
-        "(solvers/mps/README.md, session 11)")
+        "'end' the value after the last sub-step")
 
     def check(self) -> None:
         t = self.tank
@@ -754,7 +750,7 @@ class MPSSolver(Solver):
             drel *= lap_diag / (lap_diag + comp)
             dens = gam * drel
         else:
-            dens = gam * s.rho * rel     # (the operation order of session 2: bit for bit)
+            dens = gam * s.rho * rel     # (this operation order keeps results bit for bit)
         if self.match_idx.size and self.mixed_source and s.matching.near_row_density != 1.0:
             dens[self._near_row()] *= s.matching.near_row_density   # where n counts the row
         if self.mixed_source:
@@ -1035,7 +1031,7 @@ class MPSSolver(Solver):
         n >= beta n0) and, unless `matching.near_row_shifting`, not where the number density
         counts the matching row or its dummies (rigid vertical columns: the exact motion looks
         compressed there, which the shift, like the density term of `near_row_density`,
-        would resist; session 11)."""
+        would resist)."""
         ok = (self.kind == K.FLUID) & ~self.surface & (self.ndens >= self.settings.beta * self.n0)
         if self.match_idx.size and not self.settings.matching.near_row_shifting:
             ok[self._near_row()] = False
