@@ -18,9 +18,9 @@ d = (P - A).n, u = s - t, r^2 = u^2 + d^2 and u1 = -t, u2 = L - t. Then (exact, 
     Js = int s d / r^2 ds = d (ln r2 - ln r1) + t J0
 
 with w1 = r1^2 and dw = r2^2 - r1^2 = L (u1 + u2). These are the standard antiderivatives of
-ln r and d / r^2 over a straight element (REFERENCES.md 2.1), rearranged so that an element at
-distance R loses only ~eps * R / L, not eps * (R / L)^2, to cancellation. Shape functions
-N1 = 1 - s/L, N2 = s/L give::
+ln r and d / r^2 over a straight element (docs/references.md, Linear BEM), rearranged so
+that an element at distance R loses only ~eps * R / L, not eps * (R / L)^2, to cancellation.
+Shape functions N1 = 1 - s/L, N2 = s/L give::
 
     g2 = -Is / (2 pi L),  g1 = -I0 / (2 pi) - g2,   h2 = Js / (2 pi L),  h1 = J0 / (2 pi) - h2.
 

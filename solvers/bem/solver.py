@@ -2,7 +2,7 @@
 
 Region [0, L] x [-h, -d] (still water z = 0, matching line z = -d, bottom z = -h), Laplace's
 equation for phi, phi given on the matching line (top side, Dirichlet), dphi/dn = 0 on the bottom
-and the end walls (Sueyoshi, Kihara & Kashiwagi 2007, section 2; DESIGN.md 4.2). The geometry
+and the end walls (Sueyoshi, Kihara & Kashiwagi 2007, section 2). The geometry
 never changes and the region is quasi-static, so :meth:`BEMSolver.initialize` assembles the
 influence matrices, LU-factorises once and precomputes the linear map
 

@@ -242,7 +242,7 @@ def neighbour_asymmetry(pos, indptr, indices, re, mask):
     ``|F_i| = |(1/n_i) sum_j w_ij (r_j - r_i)/r_ij|`` (standard weight, radius re).
 
     Near 0 inside the fluid (neighbours all round), of order 0.3-0.5 on a free surface. Used as
-    the auxiliary free-surface test (REFERENCES.md 1.3; cf. Khayyer, Gotoh & Shao 2009).
+    the auxiliary free-surface test (Khayyer, Gotoh & Shao 2009; docs/references.md, MPS).
     Computed only where ``mask`` is True (0 elsewhere).
     """
     n = pos.shape[0]

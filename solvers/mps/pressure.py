@@ -11,7 +11,7 @@ stop at the same relative residual, so their pressures agree to the solver toler
 The system has one row per fluid or wall particle in a fixed order (free-surface rows are
 identity rows), so its size only changes when particles are added or removed and an old
 hierarchy remains a valid symmetric positive definite preconditioner for the new matrix: the
-neighbour graph changes slowly (REFERENCES.md 1.5). Warm start from the last pressure.
+neighbour graph changes slowly (docs/references.md, MPS). Warm start from the last pressure.
 """
 
 from __future__ import annotations

@@ -94,7 +94,7 @@ class SwaySettings:
 
 @dataclass(frozen=True)
 class DampingSettings:
-    """Damping zone (REFERENCES.md 1.4): each step ``u *= max(0, 1 - dt R x_rel^2)``, x_rel
+    """Damping zone (docs/references.md, MPS): each step ``u *= max(0, 1 - dt R x_rel^2)``, x_rel
     from 0 at x_start to 1 at x_end."""
 
     x_start: float = param(0.0, doc="start of the zone (x_end <= x_start: no zone)", unit="m")

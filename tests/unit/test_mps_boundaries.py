@@ -1,5 +1,6 @@
 """Moving walls of the MPS solver: plunger, piston and flap follow cosim.waves.oscillation;
-forced sway enters as the inertial acceleration; the damping zone follows REFERENCES.md 1.4."""
+forced sway enters as the inertial acceleration; the damping zone follows docs/references.md
+(MPS, other pieces)."""
 
 import math
 

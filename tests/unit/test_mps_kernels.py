@@ -1,5 +1,5 @@
 """The numba kernels of the MPS solver agree with their numpy twins, and the lattice constants
-agree with REFERENCES.md 1.1."""
+agree with docs/references.md (MPS, operators on a square lattice)."""
 
 import numpy as np
 import pytest

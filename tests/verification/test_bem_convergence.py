@@ -3,8 +3,8 @@
 Lower-region rectangle [0, 1] x [-0.6, -0.1], Dirichlet data on the top (matching) side, Neumann
 data on the bottom and the end walls, uniform elements of spacing 1/20 ... 1/160 (four
 resolutions). Linear elements with exact integrals: second order away from corners
-(REFERENCES.md 2.2), first order at the Dirichlet-Neumann corners with the plain continuity
-condition. The full table: ``python -m solvers.bem.validate``.
+(docs/references.md, Linear BEM), first order at the Dirichlet-Neumann corners with the plain
+continuity condition. The full table: ``python -m solvers.bem.validate``.
 """
 
 from __future__ import annotations
