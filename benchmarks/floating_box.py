@@ -1,7 +1,7 @@
-"""Floating-box throughput (issue 8, acceptance 4): particle-steps per second of the whole
+"""Floating-box throughput: particle-steps per second of the whole
 coupled step of the seed paper's set-up at full resolution (``cases/floating_box/case_paper.toml``:
 MPS above the matching line d = 0.2525 m with the free box, dp = 5 mm; linear BEM below; the
-two exchanges), as ``cosim run`` steps it. Target: >= 400,000 particle-steps/s.
+two exchanges), as ``cosim run`` steps it.
 
 A particle-step is one fluid particle through one MPS sub-step (the case's coupling step of
 1 ms is two MPS sub-steps of dt_max = 0.5 ms); the figure is fluid particles x MPS sub-steps
@@ -12,9 +12,9 @@ set interface) and the state copy ``cosim run`` keeps of every step to undo a di
 
 Threads: one, for everything, unless ``--threads N``: NUMBA_NUM_THREADS, OMP/OPENBLAS/
 MKL_NUM_THREADS are set before numba and numpy load, and threadpoolctl limits the BLAS pools
-(``cosim run --threads 1`` does the same). What was threaded before (measured 2026-12-16):
-OpenBLAS (numpy's; 2 threads by default on this machine), used by the BEM's dense
-solve/products each step, and numba's ``prange`` in the BEM assembly (once, at start). The
+(``cosim run --threads 1`` does the same). The pools that can run threads: OpenBLAS
+(numpy's; 2 threads by default on a 2-core machine), used by the BEM's dense solve/products
+each step, and numba's ``prange`` in the MPS kernels and the BEM assembly. The
 script prints the pools it finds and the CPU / wall ratio of every stage: ~1.0 for one thread
 on an otherwise idle core.
 

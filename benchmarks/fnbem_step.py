@@ -6,8 +6,7 @@ The shared channel (5 m, h = 0.5 m, plunger box, beach): free-surface, bottom an
 counts in the ratio 4:2:1, scaled to N ~ 250, 500, 1000 nodes. A step is four boundary-value
 problems: four assemblies of the influence matrices (shared kernel) and, with linear_solver =
 "reuse", iterative refinement with a kept LU (renewed now and then). Prints the best of
-``--repeat`` steps (the machine is shared: take the best) and the parts of one stage.
-Target of the issue: <= 0.15 s per step at N = 1000.
+``--repeat`` steps (on a shared machine take the best) and the parts of one stage.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """Wall time of one case run three ways: one process, two MPI ranks with the serial scheme,
-two ranks with the parallel scheme (issue: two-rank hybrid).
+two ranks with the parallel scheme.
 
     python benchmarks/two_ranks.py [CASE.toml] [--repeat 2] [--t-end T]
 

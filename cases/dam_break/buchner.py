@@ -1,19 +1,18 @@
 """Dam break on a vertical wall: pressure at Buchner's (2002) sensor P1 against the experiment.
 
 Column H = 0.6 m high, W = 1.2 m wide at the left of a tank 3.22 m long; P1 on the right wall
-0.16 m above the floor. Pressure p* = p/(rho g H) against t* = t sqrt(g/H). Acceptance (issue 5,
-point 3): low-noise formulation: time of the first impact peak within 10 %, mean pressure over
-t* in [3.5, 5] within 15 %, impulse over [2.4, 5.5] within 15 %; the plain formulation's
-figures reported beside them.
+0.16 m above the floor. Pressure p* = p/(rho g H) against t* = t sqrt(g/H). Figures: time of
+the first impact peak, mean pressure over t* in [3.5, 5] (plateau), impulse over [2.4, 5.5],
+for each formulation asked for.
 
 The probe is the mean pressure of the fluid and wall particles within 2.1 dp of the sensor point
 on the wall (a transducer integrates over its face), averaged in time over each output interval
-of 0.01 in t* (2.5 ms; ``--instantaneous``: the value at the output time, as in session 1);
+of 0.01 in t* (2.5 ms; ``--instantaneous``: the value at the output time);
 the series is smoothed by a running mean over 0.05 in t* before the peak is taken.
 The first impact peak is the largest p* in t* in [2, 3.5]. As a diagnostic the script also
 prints the figures of the right wall's wall particles within 2.1 dp of P1 alone.
 
-Cross-checks, not the acceptance figures: the same figures of De Courcy et al.'s (2024) 2D
+Beside the experiment: the same figures of De Courcy et al.'s (2024) 2D
 incompressible delta-SPH at H/dp = 400 at P1's height and at 0.06 m (with the MPS against
 them), and of Lobovsky et al.'s (2014) experiment at P1's height at half scale
 (``data/``), and the RMS difference from De Courcy et al.'s series over t* in [2.4, 5.5] with
@@ -125,7 +124,7 @@ def run(dp: float = 0.01, formulation: str = "lownoise", t_star_end: float = 5.6
 def wall_pressure(m: MPSSolver) -> float:
     """Diagnostic probe: mean pressure of the right wall's wall-layer particles within
     2.1 dp of P1 (the pressure the wall itself carries; the fluid particles next to a thin
-    run-up sheet are often free-surface particles, p = 0, which the acceptance probe
+    run-up sheet are often free-surface particles, p = 0, which the P1 probe
     averages in)."""
     sel = (m.kind == 1) & (m.pos[:, 0] > L) & (np.abs(m.pos[:, 1] - (-H + ZP)) < m.re_n)
     return float(m.p[sel].mean()) if np.any(sel) else 0.0
@@ -151,12 +150,12 @@ def main() -> None:
     c_low = figures(*decourcy_wall_series(low))
     print(f"experiment: first peak t* = {e['t_peak']:.3f} (p* {e['p_peak']:.3f}), plateau "
           f"{e['plateau']:.3f}, impulse {e['impulse']:.3f}")
-    print(f"De Courcy et al. 2024 (incompressible delta-SPH, H/dp = 400, same height; not the "
-          f"acceptance reference): first peak t* = {c['t_peak']:.3f} (p* {c['p_peak']:.3f}), "
+    print(f"De Courcy et al. 2024 (incompressible delta-SPH, H/dp = 400, same height): "
+          f"first peak t* = {c['t_peak']:.3f} (p* {c['p_peak']:.3f}), "
           f"plateau {c['plateau']:.3f}, impulse {c['impulse']:.3f}; at {low} m: first peak "
           f"t* = {c_low['t_peak']:.3f} (p* {c_low['p_peak']:.3f}), plateau "
           f"{c_low['plateau']:.3f}, impulse {c_low['impulse']:.3f}")
-    print(f"Lobovsky et al. 2014 (measured, half scale, 0.267 H; not the acceptance reference): "
+    print(f"Lobovsky et al. 2014 (measured, half scale, 0.267 H): "
           f"first peak t* = {lob['t_peak']:.3f} (p* {lob['p_peak']:.3f}), plateau "
           f"{lob['plateau']:.3f}, impulse {lob['impulse']:.3f}")
 

@@ -1,9 +1,9 @@
-"""How dense is the fluid that reaches Buchner's sensor (issue 5, point 3; diagnosis).
+"""How dense is the fluid that reaches Buchner's sensor (diagnostic).
 
 Runs the Buchner set-up (as ``buchner.py``) and prints, every 0.2 in t* = t sqrt(g/H), for the
 fluid near the right wall (x > L - 0.3 m, less than 0.3 m above the floor): its volume (number
 of particles times dp^2, litres per metre of tank width), the share of it flagged free surface
-(p = 0), its mean n/n0, and the acceptance probe's p* at P1; and, for the incoming layer, the
+(p = 0), its mean n/n0, and the P1 probe's p*; and, for the incoming layer, the
 mean n/n0 and the interior free-surface flags (particles more than 4 dp below the local top)
 per 0.2 m of x, and the rows of the layer beyond x = 1.3 m by height above the floor (mean
 horizontal speed, n/n0, share flagged free surface): a layer sliding over a free-slip floor

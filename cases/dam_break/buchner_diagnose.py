@@ -1,4 +1,4 @@
-"""Which term throws a particle in the Buchner dam break (issue 5, point 3; diagnosis).
+"""Which term throws a particle in the Buchner dam break (diagnostic).
 
 Runs the Buchner set-up (as ``buchner.py``) with the default low-noise formulation and, after
 every sub-step whose largest velocity change of a fluid particle exceeds ``--kick`` g dt (or

@@ -1,4 +1,4 @@
-"""Energy of the Buchner dam break's fluid (issue 5, point 3; diagnosis).
+"""Energy of the Buchner dam break's fluid (diagnostic).
 
 Runs the Buchner set-up (as ``buchner.py``) and prints every 0.25 in t* = t sqrt(g/H): the
 fluid's kinetic plus potential energy relative to the start (inviscid flow keeps it until the

@@ -1,4 +1,4 @@
-"""Pictures of the Buchner impact near the right wall (issue 5, point 3; diagnosis).
+"""Pictures of the Buchner impact near the right wall (diagnostic).
 
 Runs the Buchner set-up (as ``buchner.py``) and draws, at the given t* = t sqrt(g/H), the
 particles within ``--width`` of the right wall: fluid coloured by p* = p/(rho g H) (free-surface

@@ -1,4 +1,4 @@
-"""Where on the right wall the Buchner impact puts its pressure (issue 5, point 3; diagnosis).
+"""Where on the right wall the Buchner impact puts its pressure (diagnostic).
 
 Runs the Buchner set-up (as ``buchner.py``) and prints, for windows of t* = t sqrt(g/H) from
 2.4 to 5, time means over the sub-steps of: the force per metre of tank width on the right wall

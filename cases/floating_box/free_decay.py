@@ -1,4 +1,4 @@
-"""Heave and roll free decay of the floating box (issue 8, acceptance 2).
+"""Heave and roll free decay of the floating box at one or more resolutions.
 
 Heave: a box made lighter (M = rho B D / (1 + heave)) released at the draft D, i.e.
 ``--heave`` x its equilibrium draft deeper (sway and roll free); roll: started upright with the

@@ -1,6 +1,6 @@
-"""The floating box in the hybrid channel's waves (issue 8, acceptance 3): reads the run file
+"""The floating box in the hybrid channel's waves reads the run file
 of ``python -m cosim run cases/floating_box/case_paper[_coarse].toml -o RUN.h5`` and prints
-every figure of acceptance 3.
+the motions, fluid count, volume, particles inside and water on deck.
 
 * Motions (sway, heave, roll of G) over the last ``--periods`` wave periods: least-squares fit
   ``y = c0 + c1 t + c2 t^2 + a cos(w t) + b sin(w t)`` at the wave period (the quadratic takes
@@ -84,7 +84,7 @@ def upcross_periods(t: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def motion_figures(t: np.ndarray, y: np.ndarray, period: float, n_periods: int) -> dict:
-    """Acceptance-3 figures of one motion over the last ``n_periods`` whole wave periods."""
+    """Figures of one motion over the last ``n_periods`` whole wave periods."""
     sel = t >= t[-1] - n_periods * period - 1e-9
     ts, ys = t[sel], y[sel]
     amp, phase, rms = harmonic_fit(ts, ys, period)

@@ -1,4 +1,4 @@
-"""Still-water equilibrium of the floating box (issue 8, acceptance 1).
+"""Still-water equilibrium of the floating box (Archimedes).
 
 (a) released at its Archimedes draft D: largest draft error and roll over 5 s (targets: 2 %
 and 0.5 deg); (b) released 20 % deeper than its equilibrium (a lighter box at the same initial

@@ -1,5 +1,5 @@
-"""The floating box in the seed paper's plunger waves, MPS only (issue 8, acceptance 3 as far
-as it goes without the hybrid): the upper table of ``case_paper_coarse.toml`` (or
+"""The floating box in the seed paper's plunger waves, MPS only (the hybrid
+case without the lower region): the upper table of ``case_paper_coarse.toml`` (or
 ``case_paper.toml`` with ``--full``) with a fixed bottom at z = -d instead of the matching
 row (d rounded down to a multiple of dp: 0.24 m at dp = 20 mm).
 

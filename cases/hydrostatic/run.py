@@ -1,8 +1,8 @@
 """Hydrostatic tank: MPS pressure against p = rho g (z_s - z), surface level, surface flags.
 
-Acceptance (issue 5, point 1): 0.5 m deep, dp = 10 mm, 2 s: pressure RMS error <= 2 % of
-rho g H over the fluid; free surface within 0.5 dp of its start; after 0.5 s no interior
-particle flagged as free surface.
+Default case: 0.5 m deep, dp = 10 mm, 2 s. A good run has a pressure RMS error within 2 % of
+rho g H over the fluid, the free surface within 0.5 dp of its start and, after 0.5 s, no
+interior particle flagged as free surface.
 
 Run from the worktree root::
 
@@ -28,7 +28,7 @@ from solvers.mps import MPSSolver, Settings  # noqa: E402
 def run(dp: float = 0.01, t_end: float = 2.0, formulation: str = "lownoise",
         depth: float = 0.5, width: float = 0.5, out_every: float = 0.01,
         verbose: bool = False, extra: dict | None = None) -> dict:
-    """Run the still-water tank and return the acceptance figures.
+    """Run the still-water tank and return its figures.
 
     Returns
     -------

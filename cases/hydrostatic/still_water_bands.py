@@ -1,5 +1,5 @@
 """Still water, where the spurious motion is: RMS fluid speed per depth band, u_x / u_z, the
-density error, every ``--every`` seconds (the session-6 diagnosis of issue 5).
+density error, every ``--every`` seconds.
 
 Columns: t, RMS |u| over all fluid, over the top two rows / rows 3-6 / the rows between / the
 bottom two rows (mm/s), RMS u_x and u_z (mm/s), the correlation of u_x between neighbouring

@@ -1,10 +1,10 @@
-"""Figures of issue 6 from run files written by ``cosim run``: wavelength by zero crossings
-against linear dispersion and, when a fully nonlinear BEM run file of the same channel is
-given, the free-surface RMS difference and first-crest position against it.
+"""Figures of the hybrid wave channel from run files written by ``cosim run``: wavelength by
+zero crossings against linear dispersion and, when a fully nonlinear BEM run file of the same
+channel is given, the free-surface RMS difference and first-crest position against it.
 
     python cases/wave_channel/analyse.py RUN.h5 [--reference FNBEM.h5] [--plots DIR]
 
-With a reference, also the drift of phi on the matching line (acceptance 5): the slope of its
+With a reference, also the drift of phi on the matching line: the slope of its
 spatial mean over t = 2-8 s (a linear fit) and its spatial standard deviation at t = 8 s, at
 the reference's line points (``output.line_x`` on z = -``line_depth``), for the hybrid (the phi
 its exchange hands the lower region) and for the fully nonlinear BEM.

@@ -1,5 +1,5 @@
 """Hybrid (MPS above z = -d, linear BEM below) against MPS over the full depth, same dp:
-wall-time ratio and free-surface RMS difference (issue 6, acceptance 4).
+wall-time ratio and free-surface RMS difference.
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python cases/wave_channel/benchmark.py \\
         [--case cases/wave_channel/case_b_coarse.toml] [--t-end 2] [--threads N]

@@ -1,5 +1,5 @@
-"""Diagnostics of the MPS hybrid from run files of ``cosim run`` (cases/wave_channel/README.md,
-"Session 2"): wave height and phase at the gauges, the matching row's slow deformation, and the
+"""Diagnostics of the MPS hybrid from run files of ``cosim run`` (cases/wave_channel/README.md):
+wave height and phase at the gauges, the matching row's slow deformation, and the
 surface RMS difference next to the plunger, each against a fully nonlinear BEM run file.
 
     python cases/wave_channel/diagnose.py RUN.h5 [RUN2.h5 ...] --reference FNBEM.h5

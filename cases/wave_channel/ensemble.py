@@ -1,7 +1,7 @@
 """Ensemble of the coarse hybrid channel against the fully nonlinear BEM at t = 3 s.
 
 A particle run of this channel is chaotic: nudging the fluid's start by 1e-6 dp moves the
-free-surface RMS difference at t = 3 s by 1.5-1.7 points of the wave height (session 11). So
+free-surface RMS difference at t = 3 s by 1.5-1.7 points of the wave height. So
 one run is one draw, and two settings can only be told apart by the means of several. This
 runs ``cases/wave_channel/demo_mps.toml`` (MPS above z = -0.15 m, dp 20 mm, linear BEM below;
 ``--full-depth``: MPS over the whole depth, as ``benchmark.py``) with the MPS's ``jitter`` and

@@ -214,7 +214,7 @@ def kinematic_density(length: float, dp: float | None = None, overrides: dict | 
     the exact field at its own place. Returns (n/n0 - 1) per layer (0 = the row, 1.. = fluid
     layers above it) projected on cos(k x), divided by the vertical strain at the row
     eps = d zeta/dz (-d) = a k C(-d) / tanh(k h) (the kinematic deviation the PPE's density
-    term sees: cases/wave_channel/README.md, session 4)."""
+    term sees; cases/wave_channel/README.md, "The hybrid")."""
     from solvers.mps import _kernels as K
 
     mps, _, h = build(length, dp, overrides)
@@ -262,7 +262,7 @@ def _fit(t: np.ndarray, y: np.ndarray, om: float, t0: float, om_free: float | No
 
 def fit_frequency(r: dict, t0: float = 0.25, key: str = "eta") -> float:
     """Frequency w of the least-squares fit A sin(w t) + B cos(w t) + C to r[key] over
-    t >= t0, started from the exact omega (cases/wave_channel/README.md, session 7)."""
+    t >= t0, started from the exact omega."""
     from scipy.optimize import curve_fit
 
     s = r["t"] >= t0

@@ -1,5 +1,5 @@
-"""The matching row next to the plunger, coupling step by coupling step (issue 6: the row sinks
-under the plunger at fine dp; cases/wave_channel/README.md, session 5).
+"""The matching row next to the plunger, coupling step by coupling step (where
+the row sits under the plunger at fine dp; cases/wave_channel/README.md, "The hybrid").
 
     python cases/wave_channel/row_probe.py run CASE.toml OUT.npz [--length 2 --damp 1.2 2.0]
         [--t-end 3.5] [--json '{"solvers": {"upper": {"matching": {"head_level": "line"}}}}']

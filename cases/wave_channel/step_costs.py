@@ -1,7 +1,6 @@
 """Cost of a hybrid's sub-steps from one state: run a case to ``--t0`` once, then for each
 variant time ``--steps`` coupling steps from that same state and print the sub-steps, Verlet-list
-rebuilds, wall and CPU ms per sub-step, and CPU ms per sub-step by stage (cases/wave_channel/
-README.md, "Session 7: case (b)'s speed").
+rebuilds, wall and CPU ms per sub-step, and CPU ms per sub-step by stage.
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=2 \\
         python cases/wave_channel/step_costs.py cases/wave_channel/case_b.toml \\

@@ -1,5 +1,5 @@
-"""Validation of the fully nonlinear BEM tank against linear theory; prints every acceptance
-figure of the fnbem issue.
+"""Validation of the fully nonlinear BEM tank against linear theory; prints the figures of
+docs/validation.md ("Fully nonlinear BEM").
 
     python -m solvers.fnbem.validate            # full resolution (a few minutes)
     python -m solvers.fnbem.validate --quick    # coarse (what the tests run)
@@ -235,7 +235,7 @@ def main(argv=None) -> None:
         hr = ", ".join(f"{v:.4f}" for v in r["height_ratio"])
         print(f"   kh = {kh}: H/H_Biesel = {hr}; lambda/lambda_linear = "
               f"{r['wavelength_ratio']:.4f}   (N = {r['N']}, {r['wall']:.1f} s)")
-    print("   (not an acceptance item) flap hinged at the bottom, against Biesel's flap H/S")
+    print("   (beside the table) flap hinged at the bottom, against Biesel's flap H/S")
     for kh in (1.0, 2.0):
         r = piston(kh, points_per_wavelength=20 if quick else 30, kind="flap")
         hr = ", ".join(f"{v:.4f}" for v in r["height_ratio"])
