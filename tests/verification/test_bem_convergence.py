@@ -1,4 +1,4 @@
-"""Acceptance of the linear BEM: fitted convergence orders against exact harmonic functions.
+"""The linear BEM: fitted convergence orders against exact harmonic functions.
 
 Lower-region rectangle [0, 1] x [-0.6, -0.1], Dirichlet data on the top (matching) side, Neumann
 data on the bottom and the end walls, uniform elements of spacing 1/20 ... 1/160 (four

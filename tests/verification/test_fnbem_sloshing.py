@@ -16,7 +16,7 @@ from solvers.fnbem.validate import convergence_order, sloshing
 def test_sloshing_period_converges_to_linear_theory(mode):
     """ka = 0.01 (the nonlinear period shift is ~(ka)^2 ~ 1e-4, below what is asserted).
     Measured at 20/40/80 free-surface elements: mode 1 -6.8e-4/-1.4e-4/-3.4e-5 (order 2.2),
-    mode 2 -3.1e-3/-8.2e-4/-3.1e-4 (order 1.7); the acceptance asks 3e-3 at full resolution."""
+    mode 2 -3.1e-3/-8.2e-4/-3.1e-4 (order 1.7)."""
     sizes = np.array([20, 40, 80])
     errs = np.array([sloshing(mode, int(n), periods=3)["period_error"] for n in sizes])
     assert abs(errs[-1]) < 1e-3
@@ -25,8 +25,8 @@ def test_sloshing_period_converges_to_linear_theory(mode):
 
 def test_standing_wave_conserves_volume_and_energy():
     """10 periods, ka = 0.01, 40 elements, T/60 steps. Volume: the flux error of linear
-    elements (O(h^2)); energy: RK4 (O(dt^4)). Acceptance (1e-5 a L, 1e-4) at this coarse
-    resolution with 2x margin on volume: measured 1.1e-5 a L and 1.6e-5."""
+    elements (O(h^2)); energy: RK4 (O(dt^4)). Bounds 2e-5 a L and 1e-4 at this coarse
+    resolution: measured 1.1e-5 a L and 1.6e-5."""
     r = sloshing(1, 40, ka=0.01, periods=10, steps_per_period=60)
     assert r["volume_drift"] < 2e-5
     assert r["energy_drift"] < 1e-4

@@ -1,4 +1,4 @@
-"""The floating box in the hybrid MPS–BEM channel's waves (issue 8, acceptance 3), coarse.
+"""The floating box in the hybrid MPS–BEM channel's waves, coarse.
 
 ``cases/floating_box/case_paper_coarse.toml`` (dp = 20 mm, matching line at d = 0.25 m, plunger
 T = 1.0 s), cut to a 2.6 m channel (damping zone on [1.9, 2.6] m) with the box at x = 1.2 m so
@@ -9,13 +9,13 @@ that the first waves reach it within the 2 s of the test. Checked at every coupl
   boundary; the full coarse run had one, 0.02 dp deep, at 2 of 376 outputs); deeper is a
   particle that went through the body's boundary, which must never happen;
 * the number of fluid particles never changes (a particle carried out of the MPS domain, e.g.
-  through a deforming matching row, is what stopped the session-1 hybrid);
+  through a deforming matching row, ends a hybrid run);
 * the body answers the waves: the roll range over the run exceeds 1 deg and the heave range
   exceeds 3 mm (measured: see the assertion message; at rest both are ~0 — a body the waves
   do not load, or a broken load, fails here).
 
-The full coarse run to 15 s and its figures: cases/floating_box/README.md ("Acceptance 3,
-hybrid").
+The full runs and their figures: cases/floating_box/README.md, docs/validation.md
+("Floating body").
 """
 
 import tomllib

@@ -1,37 +1,26 @@
-"""The MPS hybrid of case (b), coarse, against the fully nonlinear BEM (issue 6, acceptance 2,
-coarse in time: t = 3 s, the first two wavelengths next to the plunger).
+"""The MPS hybrid of case (b), coarse, against the fully nonlinear BEM at t = 3 s, over the
+first wavelength past the plunger.
 
 ``cases/wave_channel/demo_mps.toml`` (dp = 20 mm, MPS above z = -0.15 m, linear BEM below) and
 ``cases/fnbem_channel/case.toml`` cut at t = 3 s, when the waves of the reference cover
-x < ~2 m with a height of ~42 mm over x in [0.5, 1.5] m. The issue's figure is an RMS
-difference of the free surface <= 10 % of the reference wave height; it is not reached. The
-MPS over the full depth at the same dp (cases/wave_channel/benchmark.py's variant) now differs
-from the reference by 12 % there at t = 3 s (9-13 % over [0.5, 3.4] m at t = 4-10 s; with the
-session-1 MPS 22 %), so the rest is the exchange's: the coupled wave lags ~50 deg per metre
-(cases/wave_channel/README.md, Status). Measured with this demo and main's MPS at f8ee877: 29.3 % of
-42.3 mm, highest crest at x = 1.04 m against 0.91 m (earlier MPS versions: 33.7 % / 1.28 m,
-30.5 % / 1.16 m): the crest figure moves with the MPS version by more than its tolerance.
-Session 3 (the row's head averaged over the coupling step's sub-steps and carried down to the
-row with its acceleration, solvers/mps/matching.py): 15.2 % of 42.3 mm, crest at 1.03 m
-(7.9 % of a wavelength off). Session 4 (no density term where the number density counts the
-matching row, matching.near_row_density = 0): 12.6 %, crest 0.10 m off (6.6 % of a wavelength).
-Measured values are in the xfail reasons; the test then turns into a pass the day it is
-reached (strict).
-
-The coarse version of acceptance 2 (issue 6, acceptance 6: "tolerances justified by the coarse
-resolution"): the particle discretisation's own error at this dp is measured here too, by the
-same case as MPS over the full depth (``cases/wave_channel/benchmark.py``'s variant, same dp,
-same sub-steps) against the same reference. The hybrid must not be worse than that by more
-than 3 % of the wave height (the exchange's share), nor its wave train (best-fit shift against
-the reference) further off than the full-depth run's by more than 2 dp. Measured (session 6):
-RMS 12.6 % against the full depth's 13.0 % of 42.3 mm; session 8: shift 0.010 m against
-0.040 m (single crests until session 7: 0.10 m against 0.13 m). The hybrid's profile moved
+x < ~2 m with a height of ~42 mm over x in [0.5, 1.5] m. At this coarse spacing the particle
+discretisation's own error is measured too, by the same case as MPS over the full depth
+(``cases/wave_channel/benchmark.py``'s variant, same dp, same sub-steps) against the same
+reference. The hybrid must not be worse than that by more than 3 % of the wave height (the
+exchange's share), nor its wave train (best-fit shift against the reference) further off than
+the full-depth run's by more than 2 dp. Measured on the unperturbed runs: RMS 12.65 % against
+the full depth's 13.14 % of 42.3 mm; shift 0.010 m against 0.040 m. The hybrid's profile moved
 0.05 m along x gives 17.7 % (fails), 0.10 m: 26 % and a shift of 0.11 m (both fail).
 
-Each figure is one draw of a chaotic run (session 11). With the fluid's start jittered by
-1e-6 dp, 6 seeds: hybrid 13.64 +- 0.59 % (standard deviation 1.46), full depth 12.59 +-
-0.70 % (1.71); `python cases/wave_channel/ensemble.py --seeds 6 [--full-depth]`. A failure
-of the 3-point test after an unrelated change should be checked against those means first.
+Each figure is one draw of a chaotic run. With the fluid's start jittered by 1e-6 dp, 6 seeds:
+hybrid 13.64 +- 0.59 % (standard deviation 1.46), full depth 12.59 +- 0.70 % (1.71);
+`python cases/wave_channel/ensemble.py --seeds 6 [--full-depth]`. A failure of the 3-point
+test after an unrelated change should be checked against those means first.
+
+Two strict xfails hold the targets the coarse hybrid does not reach (an RMS difference within
+10 % of the wave height, the highest crest within 5 % of a wavelength); their reasons give the
+measured figures, and they turn into passes (and so fail, being strict) the day they are
+reached.
 """
 
 import sys
@@ -96,14 +85,10 @@ def test_hybrid_within_the_particle_methods_own_error(profiles, full_depth):
 def test_hybrid_wave_position_within_the_particle_methods_own_offset(
         profiles, full_depth, channel_reference_at_3s):
     """Where the waves are: the hybrid's best-fit shift against the reference within the
-    full-depth MPS's own shift + 2 dp. Measured (session 8): hybrid 0.010 m, full depth
-    0.040 m; the hybrid's profile moved 0.10 m along x gives 0.110 m (fails).
+    full-depth MPS's own shift + 2 dp. Measured: hybrid 0.010 m, full depth 0.040 m; the
+    hybrid's profile moved 0.10 m along x gives 0.110 m (fails).
 
-    Until session 7 this compared the worst offset of single crests (crests of the reference
-    at least a quarter of its height up, against the nearest crest of the run): hybrid 0.10 m
-    against the full depth's 0.13 m; on the machine of session 8 (numpy 2.4.6, scipy 1.17.1,
-    numba 0.68.1, pyamg 5.4.1), with the same code, the full depth's crest came out 0.01 m
-    off and the test failed although the hybrid's 0.10 m was unchanged: at 20 mm a single
+    A best-fit shift of the whole profile, not the offset of single crests: at 20 mm a single
     crest's position moves by several dp with round-off (the hybrid's crest at 1.01 m sits on
     a broad top whose best-fit shift is 0.01 m)."""
     eta, _ = profiles
@@ -118,9 +103,8 @@ def test_reference_has_its_waves(profiles):
     assert 0.035 < ref.max() - ref.min() < 0.05      # measured 42 mm
 
 
-@pytest.mark.xfail(strict=True, reason="measured 12.6 % (session 3: 15.2 %; session 2: "
-                   "29.3 %, 33.7 % / 30.5 % with earlier MPS versions, 42.5 % with the "
-                   "session-1 exchange); the MPS over the full depth at this dp: 11.8 %")
+@pytest.mark.xfail(strict=True, reason="measured 12.6 % (a mean of 13.6 % over perturbed "
+                   "starts); the MPS over the full depth at this dp: 12.6 % on average")
 def test_surface_rms_difference_within_10_percent_of_the_wave_height(profiles):
     eta, ref = profiles
     height = ref.max() - ref.min()
@@ -130,9 +114,7 @@ def test_surface_rms_difference_within_10_percent_of_the_wave_height(profiles):
 
 
 @pytest.mark.xfail(strict=True, reason="measured: highest crest 0.10 m (6.6 % of a "
-                   "wavelength) off the reference's (session 3: 0.12 m; session 2: 0.13 m; "
-                   "earlier MPS versions 0.37 / 0.25 m; session-1 exchange 0.36 m; MPS over "
-                   "the full depth also 0.13 m)")
+                   "wavelength) off the reference's; MPS over the full depth also 0.13 m")
 def test_highest_crest_within_5_percent_of_a_wavelength(profiles):
     eta, ref = profiles
     shift = abs(XS[np.nanargmax(eta)] - XS[np.nanargmax(ref)])

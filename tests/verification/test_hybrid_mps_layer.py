@@ -1,4 +1,4 @@
-"""The MPS side of the hybrid alone, driven by the exact matching velocity (issue 6).
+"""The MPS side of the hybrid alone, driven by the exact matching velocity.
 
 The MPS layer of ``cases/wave_channel/demo_mps.toml`` (dp = 20 mm, depth d = 0.15 m above its
 matching row; tank shortened to L = 1.5 m, no wavemaker, no damping) is started from the exact
@@ -12,10 +12,10 @@ by a least-squares fit at the wave's frequency of the projections on cos(k x):
   (``get_interface``): ratio 1.10-1.17, phase +9…+10 deg with the row's head averaged over
   the coupling step's sub-steps and carried down to the row with its acceleration
   (matching.sample = 'mean', head_slope = 'acceleration', the defaults); 1.61, +7 deg with the
-  end-of-step head (sample = 'end'), the session-2 exchange, whose coupled wave lagged ~50 deg
-  per metre. The remaining ~+10-17 % is the MPS's own (the same estimator applied to the exact
+  end-of-step head (sample = 'end'), with which the coupled wave lags ~50 deg per metre. The
+  remaining ~+10-17 % is the MPS's own (the same estimator applied to the exact
   field gives 1.002; it moves with the density term of the PPE source: gamma_mixed = 0 gives
-  0.91, 0.1 gives 1.36; dt_max 0.5 ms 1.07). Session 4: the demo now sets
+  0.91, 0.1 gives 1.36; dt_max 0.5 ms 1.07). The demo sets
   matching.near_row_density = 0 (no density term on the PPE rows whose number density counts
   the row, whose rigid columns make the exact motion look compressed, see the last two
   tests): 1.18 / +1 deg over this 2 s run, 1.05 / +5 deg over 6 s (factor 1: 1.10 / +9 deg,
@@ -121,8 +121,8 @@ def test_head_over_response_drops_without_the_density_term_next_to_the_row():
 
 def test_fit_frequency_recovers_the_frequency_of_a_decaying_offset_series():
     """``mps_layer.fit_frequency`` (the free-wave frequency of ``--full-depth --fit-frequency``,
-    README "Session 7"): a sine 1.2 % faster than the exact omega, with an offset and a slow
-    decay, is fitted to within 0.05 % of its frequency (no simulation)."""
+    cases/wave_channel/README.md): a sine 1.2 % faster than the exact omega, with an offset and
+    a slow decay, is fitted to within 0.05 % of its frequency (no simulation)."""
     om = 8.9738
     t = np.arange(0.001, 3.0001, 0.001)
     w = 1.012 * om

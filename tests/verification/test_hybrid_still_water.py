@@ -5,26 +5,17 @@ damping off), 2 s coupled. The explicit phi -> u_z exchange of the seed paper ha
 wavelength lambda, the loop gain G = tanh(k d) tanh(k (h - d)) (k = 2 pi / lambda) for an ideal
 upper region; G -> 1 for short waves, and the MPS region's response exceeds the ideal one by
 2.5-5.6x at 4-8 dp, so components shorter than about 1 m at this dp are filtered out of the
-exchange (the ``lowpass`` transfer). Measured with the session-1 demo (sharp 1 m cutoff, no
-restoring term): max |u_z| = 0.055-0.064 m/s, row displacement 1.95-3.2 dp, surface at
-mid-tank within 13 mm, i.e. the level of the MPS region's own still-water noise (fluid rms
-velocity 0.03-0.09 m/s with the row held, solvers/mps/README.md "Known problems"); with a
-10 dp cutoff max |u_z| = 0.25 m/s or the run stops (a particle pushed through the row). With
-the session-2 demo (restoring term c = 1 m/s^2 and the kinetic head in q, tapered filter
-0.8 m / 0.4 m): max |u_z| 0.048 m/s, row 0.95 dp, surface 0.66 dp, the 10 dp sharp cutoff
-0.150 m/s (former 'stabilised' MPS gradient); 0.034 m/s, 0.73 dp, 0.32 dp and 0.128 m/s with
-main's 'corrected' gradient; 0.033 m/s, 0.70 dp, 0.33 dp and 0.140 m/s with main at f8ee877;
-0.021 m/s, 0.54 dp, 0.35 dp and 0.117 m/s with the session-3 head (averaged over the coupling
-step's sub-steps, carried down with the row's acceleration: solvers/mps/matching.py); with no
-density term next to the row (matching.near_row_density = 0, session 4) 0.027 m/s, 0.48 dp,
-0.86 dp, and the 10 dp cutoff pumps more slowly: 0.054 / 0.115 / 0.172 / 0.264 m/s at 2 / 3 /
-4 / 6 s (with the density term there: 0.117 m/s at 2 s, a particle out of the domain at
-3.15 s), so the negative control runs to 4 s.
+exchange (the ``lowpass`` transfer; cases/wave_channel/README.md, "The hybrid"). With the
+demo's exchange (restoring term c = 1 m/s^2 and the kinetic head in q, tapered filter 0.8 m /
+0.4 m, the head averaged over the coupling step and carried down with the row's acceleration,
+matching.near_row_density = 0): max |u_z| 0.027 m/s, row 0.48 dp, surface 0.86 dp at 2 s.
+With a 10 dp sharp cutoff instead (the negative control) the exchange pumps: 0.054 / 0.115 /
+0.172 / 0.264 m/s at 2 / 3 / 4 / 6 s, so the negative control runs to 4 s.
 
 The figures are noise-driven and shift with any change of the MPS numerics, so the bounds
 are: u_z below 0.12 m/s and less than half the 10 dp-cutoff run's (or that run stops); the
 row within 5 dp of its line (the layer is 7.5 dp deep); the surface within 2 dp. The row keeps
-wandering over longer runs (0.078 m at 6 s): cases/wave_channel/README.md, "Status".
+wandering over longer runs (0.078 m at 6 s).
 """
 
 import tomllib

@@ -1,4 +1,4 @@
-"""Floating body, large motion and water on deck (issue 8): a box with a freeboard of one
+"""Floating body, large motion and water on deck: a box with a freeboard of one
 spacing released at 40 deg of roll (right side up, dry) swings over to the other side (to about
 -23 deg), whose deck edge dips under and takes water; no fluid particle may enter the body, and
 the fluid particles are all kept."""

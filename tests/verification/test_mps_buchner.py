@@ -2,12 +2,13 @@
 
 Coarse version of cases/dam_break/buchner.py. Column H = 0.6 m x 2H, tank 5.366 H, P1 on the
 right wall 0.16 m (0.267 H) above the floor; p* = p/(rho g H) against t* = t sqrt(g/H). The
-reference is not the experiment (issue 5, point 3, which no run meets) but De Courcy et al.
+reference is not the experiment (which a converged 2D solution misses at P1: docs/validation.md)
+but De Courcy et al.
 (2024): incompressible delta-SPH at H/dp = 400, their sensor at the same height
 (cases/dam_break/data/decourcy_2024_wall_0.267H.csv). Its plateau (mean p* over t* in
 [3.5, 5]) is 0.372 and its impulse over [2.4, 5.5] 0.917.
 
-Measured 2026-12-20, low-noise formulation with `wall_slip` and shifting 0.01: 20 mm (H/30)
+Measured, low-noise formulation with `wall_slip` and shifting 0.01: 20 mm (H/30)
 plateau 0.352 (-5.4 %), impulse 0.904 (-1.4 %); 10 mm 0.372 (0.0 %), 0.912 (-0.5 %); 5 mm
 0.378 (+1.4 %), 0.928 (+1.3 %). The plain formulation at 20 mm: 0.330 (-11.3 %), 0.791
 (-13.7 %).

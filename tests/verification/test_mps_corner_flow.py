@@ -7,7 +7,7 @@ potential flow, p / (rho U^2/2) = 1 - q^2 at z = (4h/pi)(artanh q + arctan q) (1
 0.461 at z = 0, h, 2h), whose integral, the wall force, is rho U^2 h.
 
 With `wall_slip` and particle shifting scaled by the sub-step's displacement (`shifting`
-0.05, `shifting_scale` "displacement": the jet stays whole), measured 2026-12-20, and again
+0.05, `shifting_scale` "displacement": the jet stays whole), measured, and again
 with only the solver tolerance perturbed (cg_rtol 0.9e-6):
 - 10 across: RMS error over z in [0, 4h] 0.034 / 0.040, force 0.980 / 0.986 rho U^2 h, p 0.97 /
   0.96, 0.87 / 0.89, 0.43 / 0.41 at 0, h, 2h;

@@ -1,5 +1,5 @@
 """Dam break: surge front against Martin & Moyce (1952), a = 2.25 in (coarse version of
-cases/dam_break/martin_moyce.py, issue 5 acceptance 2).
+cases/dam_break/martin_moyce.py).
 
 The front is resolved to +-dp/2 = 0.05 a at 10 particles across (1.5-3 % of Z), and MPS fronts
 lead this experiment by about 12 % on average (the gate is lifted in finite time in the
@@ -8,11 +8,11 @@ over T in [1, 3] below 20 % and a front that leads (positive mean signed error).
 
 Convergence (lownoise, the default): 10, 15, 20 particles across; the mean |Z_h - Z_h'| over
 T in [1, 3] between successive resolutions must shrink and the observed order must be > 0.5.
-Measured 2026-12-14: 0.071 -> 0.031, order 1.41; errors 12.1, 14.7, 14.1 %.
+Measured: 0.071 -> 0.031, order 1.41; errors 12.1, 14.7, 14.1 %.
 
 Against the original MPS paper's own simulation (Koshizuka & Oka 1996, digitised in
 cases/dam_break/data/koshizuka_oka_1996_mps_front.csv; it leads the experiment by 13.3 %):
-measured 2026-12-20, signed mean over T in [1, 2.94] -1.7, +1.4, +3.0 % at 10, 15, 20 across
+measured: signed mean over T in [1, 2.94] -1.7, +1.4, +3.0 % at 10, 15, 20 across
 (+2.1 % at 40). The digitised curve is good to about 1 % and our front moves by 1-3 % between
 these resolutions, so at 15 and 20 across we ask for it within 5 % of theirs: a front that
 is slowed (too much drag or viscosity) or too fast by the size of the experimental gap fails.

@@ -1,4 +1,4 @@
-"""The density term of the mixed PPE source and the sub-step (issue 5, session 6).
+"""The density term of the mixed PPE source and the sub-step (``density_time``).
 
 With the default weight, the density term ``gamma_mixed (n* - n0)/(n0 dt^2)`` corrects a
 fixed fraction gamma of the density error per sub-step and gives the particles a velocity of
@@ -10,7 +10,7 @@ frequency at 1/tau, tau = density_time sqrt(dp/g), whatever the sub-step.
 
 The test: a 0.3 x 0.3 m tank at dp = 20 mm whose fluid is displaced by
 0.05 dp sin(2 pi x / 8 dp) (density errors of about 4 %), run for 20 ms at dt_max = 1 ms and
-0.25 ms; the largest RMS speed over that time. Measured 2026-12-18: default 35.6 / 84.9 mm/s
+0.25 ms; the largest RMS speed over that time. Measured: default 35.6 / 84.9 mm/s
 (x 2.4 for the four-times shorter sub-step), density_time 0.221: 10.4 / 5.6 mm/s (x 0.54).
 """
 

@@ -1,5 +1,5 @@
 """Still water in a tank: the MPS pressure is hydrostatic (coarse version of
-cases/hydrostatic, issue 5 acceptance 1).
+cases/hydrostatic).
 
 Coarse: H = 0.5 m, dp = 25 mm (20 particle layers), 1 s. Tolerances from the resolution: the
 pressure of a particle stands for its cell (+-dp/2, i.e. +-2.5 % of rho g H in a point value),

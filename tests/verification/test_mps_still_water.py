@@ -1,4 +1,4 @@
-"""Still water stays still (issue 5; the noise that blocked the hybrid and the floating body).
+"""Still water stays still (spurious motion would disturb the hybrid and a floating body).
 
 Bound from the resolution: the velocity scale of a particle-size disturbance is sqrt(g dp)
 (0.31 m/s at dp = 10 mm); a quiet solver keeps the fluid at a few per cent of it (a particle
@@ -7,11 +7,11 @@ max |u| <= 0.05 sqrt(g dp) (15.7 mm/s at dp = 10 mm) and RMS <= 0.01 sqrt(g dp) 
 
 ``test_corrected_gradient_keeps_still_water_quiet``: tank 0.3 x 0.3 m, dp = 10 mm, the default
 (lownoise) formulation, whose gradient is 'corrected' (the p_j - p_i sum times the inverse
-moment matrix, Khayyer & Gotoh 2011, plus the short-range repulsion). Measured 2026-12-14:
+moment matrix, Khayyer & Gotoh 2011, plus the short-range repulsion). Measured:
 max 10.0 mm/s, RMS 1.4 mm/s.
 
 ``test_uncorrected_gradient_is_not_quiet`` shows that the test can fail: the same tank with the
-former default 'stabilised' gradient reaches max 78 mm/s, RMS 19 mm/s within 1 s (the free
+'stabilised' gradient reaches max 78 mm/s, RMS 19 mm/s within 1 s (the free
 surface's top row, with half its support, has a negative sideways stiffness under the plain
 p_j - p_i sum and slides over the row below).
 """

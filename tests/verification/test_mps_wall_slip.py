@@ -9,17 +9,17 @@ jittered by up to 0.1 dp (seeded; a perfect lattice moving rigidly shows no drag
 break's collapse disorders it), 0.2 s (0.4 m of travel, 40 wall particles passed, about 300
 sub-steps).
 
-Measured 2026-12-16 (bottom row / the three rows above / bottom-row n/n0 / its free-surface
+Measured (bottom row / the three rows above / bottom-row n/n0 / its free-surface
 flags, middle 0.4 m): with ``wall_slip`` 1.0009 / 0.9995 / 0.999 / 0 at 0.1 s, 1.0020 / 0.9985 /
 0.999 / 0 at 0.2 s, 1.0019 / 0.9986 / 0.998 / 0 at 0.3 s; without it 0.944 / 0.996 / 0.986 / 5 %
 at 0.1 s, 0.691 / 0.968 / 0.977 / 19 % at 0.2 s, 0.431 / 0.907 / 0.935 / 47 % at 0.3 s: the full
 velocity divergence of a fluid-wall pair oscillates with the particle's offset along the wall
 and the PPE rectifies it into a drag on the bottom row, which then shears and dilates the layer
-(solvers/mps/README.md, Buchner session 4: at dp = 10 mm the Buchner run-up's bottom row was
-slowed to 1.8 m/s under 2.9 m/s, 52 % of it flagged free surface). We ask for the bottom row
-within 1 % of U, n/n0 > 0.98 and no bottom-row flags (< 2 %) with the option, and for the drag
-to show without it (below 0.9 U), so the test fails if the option stops acting or if the
-wall-normal part were dropped too (the layer would then sink into the bottom).
+(solvers/mps/README.md, "Options of the mixed source"; at dp = 10 mm the Buchner run-up's
+bottom row is slowed to 1.8 m/s under 2.9 m/s, 52 % of it flagged free surface). We ask for
+the bottom row within 1 % of U, n/n0 > 0.98 and no bottom-row flags (< 2 %) with the option,
+and for the drag to show without it (below 0.9 U), so the test fails if the option stops
+acting or if the wall-normal part were dropped too (the layer would then sink into the bottom).
 """
 
 import numpy as np

@@ -7,7 +7,7 @@ onto the right wall of the tank; c_s = 10 m/s (rho c_s U = 5 kPa); probe on the 
 mid-depth, peak over the first 4.5 ms (the relief wave from the free surface 5 cm above reaches
 it after 5 ms, the one from the block's rear end after 40 ms).
 
-Measured 2026-12-16: peak 1.034, 1.033, 1.030 rho c_s U at dt = 2e-4, 1e-4, 5e-5 s (c_s dt =
+Measured: peak 1.034, 1.033, 1.030 rho c_s U at dt = 2e-4, 1e-4, 5e-5 s (c_s dt =
 0.2, 0.1, 0.05 dp; the pressure rises over about 4 ms, spread by the implicit step and the
 kernel). We ask for [0.9, 1.15] rho c_s U (the 2D block and the wall row's own pressure in the
 probe allow a few per cent above the 1D value) and a peak that does not grow as dt is halved
