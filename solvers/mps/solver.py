@@ -146,7 +146,7 @@ class Settings:
     surface_gradient: bool = param(True, doc="free-surface fluid particles: add the normal "
                                    "part of the pressure gradient once more (the one-sided sum "
                                    "gives half the normal gradient of a linear field: the top "
-                                   "row had half its support); only with 'stabilised'")
+                                   "row has half its support); only with 'stabilised'")
     laplacian: Literal["auto", "standard", "higher_order"] = param(
         "auto", doc="override the formulation's Laplacian kernel: 'standard' w(r), "
         "'higher_order' 3 re/r^3 (Khayyer & Gotoh 2010)")
