@@ -83,28 +83,20 @@ class MatchingSettings:
         "its dummies move as rigid vertical columns and do not share the fluid's strain: under "
         "the exact motion of a wave n/n0 - 1 there is -0.28 / -0.17 / -0.08 times the vertical "
         "strain at the row (row, fluid layers 1 / 2), which the density term (scale gamma "
-        "dp^2/dt^2) resists. Measured (layer driven by the exact u_z, 6 s, dp = 20 mm), head at "
-        "the row / surface against the exact: 1: 1.12 / 1.00; 0.3: 1.12 / 1.00; 0.1: 1.10 / "
-        "0.99; 0.03: 1.06 / 0.99; 0: 1.05 / 0.965, and the fluid next to a still row then "
-        "drifts to n/n0 - 1 = -1 % (0.03: -0.5 %). The case (b) files of the wave channel "
-        "set 0", ge=0, le=1)
+        "dp^2/dt^2) resists; with 0 the fluid next to a still row drifts to n/n0 - 1 = -1 %. "
+        "The case (b) files of the wave channel set 0 (docs/validation.md)", ge=0, le=1)
     near_row_shifting: bool = param(
         False, doc="particle shifting (MPS shifting > 0) also on the fluid whose number density "
         "counts a particle of the matching group (the fluid within re_n of the row or its "
         "dummies, the rows near_row_density scales); false: no shift there. The shift is "
         "driven by the same number-density deviation the density term resists, which the "
-        "row's rigid columns give the exact motion. Measured (layer driven by the exact u_z, "
-        "6 s, dp = 20 mm, shifting 0.05 'displacement', near_row_density 0; 4 runs each, "
-        "initial positions perturbed by 1e-6 dp): head at the row / surface against the exact "
-        "1.12 / 1.01 with it, 1.05 / 0.96 without (no shifting: 1.01 / 0.95)")
+        "row's rigid columns give the exact motion (docs/validation.md)")
     sample: Literal["mean", "end"] = param(
         "mean", doc="'mean': p and ke averaged over the sub-steps of each advance (the "
         "coupling step); 'end': their values after the last sub-step. The row's velocity is "
         "held over a coupling step and changes at its start, so the fluid's response to the "
         "row's acceleration (its added-mass pressure) is an impulse in the first sub-step, "
-        "which the end value misses: the layer driven by the exact u_z of a 1.5 m standing "
-        "wave gave the head at the row 1.61x the exact one with 'end', 4 sub-steps per "
-        "step")
+        "which the end value misses")
 
 
 @dataclass
