@@ -50,7 +50,7 @@ def test_second_order_on_the_middle_80_percent_of_every_side(studies, name, corn
 @pytest.mark.parametrize("name", NONLINEAR)
 def test_corner_maximum_norm_order(studies, name):
     """Measured: ~1.0 with the continuity condition; 1.0-2.0 with q extrapolated, and the
-    extrapolated corner error is smaller at the finest resolution (README.md)."""
+    extrapolated corner error is smaller at the finest resolution (solvers/bem/README.md)."""
     cont = studies["continuity", name]
     extr = studies["extrapolate", name]
     o_cont = fitted_order(SPACINGS, [r["corner max"] for r in cont])
