@@ -1,5 +1,5 @@
 """Every registered solver honours the Solver contract, and the registry, the entry points and
-the public exports agree (STYLE.md habit 1)."""
+the public exports agree."""
 
 import dataclasses
 import inspect

@@ -79,7 +79,7 @@ def test_surface_velocity_of_harmonic_field(mode):
     assert inner > 1.8, (errs, inner)
     # The wall-corner nodes take grad phi from the two fluxes of the double node; the
     # surface-side flux at a Dirichlet-Neumann corner does not converge with linear elements
-    # (REFERENCES 2.2), so their error stays near 1e-3 of the largest velocity (measured 6.8e-4,
-    # 1.2e-3, 9.1e-4 at 20, 40, 80 elements). Extrapolating along the wall from the surface
-    # nodes converged (h^1.5) but made sloshing runs unstable, so this bound is what we keep.
+    # (docs/references.md, Linear BEM), so their error stays near 1e-3 of the largest
+    # velocity (measured 6.8e-4, 1.2e-3, 9.1e-4 at 20, 40, 80 elements). Extrapolating along
+    # the wall from the surface nodes converges (h^1.5) but makes sloshing runs unstable.
     assert np.all(errs[:, 1] < 2e-3), errs
