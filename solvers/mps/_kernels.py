@@ -242,7 +242,7 @@ def neighbour_asymmetry(pos, indptr, indices, re, mask):
     ``|F_i| = |(1/n_i) sum_j w_ij (r_j - r_i)/r_ij|`` (standard weight, radius re).
 
     Near 0 inside the fluid (neighbours all round), of order 0.3-0.5 on a free surface. Used as
-    the auxiliary free-surface test (REFERENCES.md 1.3; cf. Khayyer, Gotoh & Shao 2009).
+    the auxiliary free-surface test (Khayyer, Gotoh & Shao 2009; docs/references.md, MPS).
     Computed only where ``mask`` is True (0 elsewhere).
     """
     n = pos.shape[0]
@@ -337,7 +337,7 @@ def divergence_slip(pos, vel, kind, indptr, indices, re, coef):
     on the lattice, more off it) at the frequency U/dp although the flow is tangential; the PPE
     turns the compressive half into pressure pulses that push the particle back and up (the
     expansive half is clipped): a drag and lift on the fluid at the wall (solvers/mps/README.md,
-    Buchner, session 4). A fluid particle's own neighbour set is not used for the normal: it
+    Boundaries). A fluid particle's own neighbour set is not used for the normal: it
     is as asymmetric as the divergence (tilted by the same offset).
     """
     n = pos.shape[0]

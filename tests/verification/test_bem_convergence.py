@@ -1,10 +1,10 @@
-"""Acceptance of the linear BEM: fitted convergence orders against exact harmonic functions.
+"""The linear BEM: fitted convergence orders against exact harmonic functions.
 
 Lower-region rectangle [0, 1] x [-0.6, -0.1], Dirichlet data on the top (matching) side, Neumann
 data on the bottom and the end walls, uniform elements of spacing 1/20 ... 1/160 (four
 resolutions). Linear elements with exact integrals: second order away from corners
-(REFERENCES.md 2.2), first order at the Dirichlet-Neumann corners with the plain continuity
-condition. The full table: ``python -m solvers.bem.validate``.
+(docs/references.md, Linear BEM), first order at the Dirichlet-Neumann corners with the plain
+continuity condition. The full table: ``python -m solvers.bem.validate``.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ def test_second_order_on_the_middle_80_percent_of_every_side(studies, name, corn
 @pytest.mark.parametrize("name", NONLINEAR)
 def test_corner_maximum_norm_order(studies, name):
     """Measured: ~1.0 with the continuity condition; 1.0-2.0 with q extrapolated, and the
-    extrapolated corner error is smaller at the finest resolution (README.md)."""
+    extrapolated corner error is smaller at the finest resolution (solvers/bem/README.md)."""
     cont = studies["continuity", name]
     extr = studies["extrapolate", name]
     o_cont = fitted_order(SPACINGS, [r["corner max"] for r in cont])
