@@ -49,10 +49,9 @@ def _pin_threads(threads: int | None, ranks: int) -> int:
     for key in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         if threads or key not in os.environ:
             os.environ[key] = str(n)
-    # numba's pool (the MPS pair kernels run in parallel since session 6): one thread unless
-    # asked for. Case (b) at dp 5 mm on 2 cores ran ~120 ms per step with numba and BLAS on 2
-    # threads against ~95 ms with one (the pools wait for each other's cores); MPS alone
-    # gains 1.13x from a second thread (solvers/mps/README.md, "Threads").
+    # numba's pool (the MPS pair kernels run in parallel): one thread unless asked for. With
+    # numba and BLAS both on 2 threads of a 2-core machine the pools wait for each other's
+    # cores (solvers/mps/README.md, "Limits").
     if threads or "NUMBA_NUM_THREADS" not in os.environ:
         os.environ["NUMBA_NUM_THREADS"] = str(threads or 1)
     try:

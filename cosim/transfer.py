@@ -323,7 +323,7 @@ class Restore(Transfer):
 
     For the hybrid's matching row: a held deformation of the row has no restoring force in the
     exact problem, so a small static bias of the particle head makes it grow (the slow mode,
-    cases/wave_channel/README.md, "Session 2"); a term c zeta in the head restores it, but at
+    cases/wave_channel/README.md); a term c zeta in the head restores it, but at
     the wave's frequency it also lengthens the coupled wave (by 2.5 % at c = 1 m/s^2 for the
     seed paper's case (b), the two-layer model of ``cases/wave_channel/mps_layer.py``). Where
     the bias is largest (under a plunger) c can be kept high and elsewhere low. Measured from

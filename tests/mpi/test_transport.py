@@ -1,5 +1,5 @@
 """The MPI transport hands data over without waiting for the receiver, and the receiver gets it
-while the sender computes (issue 7: the serial scheme's cost on two ranks).
+while the sender computes (what keeps the serial scheme's cost on two ranks near one process's).
 
 MPICH moves mid-sized messages (about 8 to 16 KiB, the size of our interface data) through
 shared-memory cells that need the sender's progress; a sender busy in a kernel without MPI calls

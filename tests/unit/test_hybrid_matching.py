@@ -168,7 +168,7 @@ def test_head_on_the_matching_line_of_a_vertically_shaken_tank():
     is a d + g zeta and on the fixed line z = -d it is (g + a) zeta + a d: the line's head
     exceeds the row's by a zeta, period mean <a zeta> = -omega^2 Z^2 / 2 (-7.9e-3 m^2/s^2 for
     Z = 10 mm, T = 0.5 s), the second-order bias that sinks the row under the plunger
-    (cases/wave_channel/README.md, session 5). matching.head_level = 'line' must add it, with
+    (cases/wave_channel/README.md). matching.head_level = 'line' must add it, with
     the row's acceleration sampled over the sub-steps (the held velocity's change is an
     impulse in the first one); 'row' not. The dynamics are the same for both (the setting
     only changes the reported head), so the MPS's own head bias at this dp (~ -0.05 m^2/s^2,

@@ -1,4 +1,4 @@
-"""Floating rigid body in MPS (issue 8): polygons, settings checks, the load operator, state."""
+"""Floating rigid body in MPS: polygons, settings checks, the load operator, state."""
 
 import math
 

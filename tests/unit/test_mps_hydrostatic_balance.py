@@ -1,4 +1,4 @@
-"""Discrete hydrostatic balance of the MPS pressure gradient (issue 5, still water).
+"""Discrete hydrostatic balance of the MPS pressure gradient (still water).
 
 The exact hydrostatic pressure p = rho g (z_top - z), set by hand on fluid, wall and dummy
 particles, must give ``-(1/rho) <grad p> = +g`` on every fluid particle that has a full
