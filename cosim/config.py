@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import math
 import tomllib
 import types
@@ -22,6 +23,9 @@ from typing import Any, Literal
 from .errors import SettingsError
 
 _MISSING = dataclasses.MISSING
+
+INT_MIN, INT_MAX = -(2**63), 2**63 - 1
+"""Range of an integer setting: compiled kernels take integers as int64."""
 
 
 def param(
@@ -135,6 +139,9 @@ def _convert(value: Any, tp: Any, key: str) -> Any:
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise SettingsError(f"expected an integer, got {value!r}", key=key)
+        if not INT_MIN <= value <= INT_MAX:
+            raise SettingsError(f"{value} is out of range: an integer setting lies in "
+                                f"[-2**63, 2**63 - 1]", key=key)
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -177,7 +184,7 @@ def build_settings(cls: type, table: Mapping[str, Any] | None, prefix: str = "")
     raises SettingsError with a key relative to the table.
     """
     table = dict(table or {})
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     dotted = lambda k: f"{prefix}.{k}" if prefix else k
     for key in table:
@@ -197,14 +204,61 @@ def build_settings(cls: type, table: Mapping[str, Any] | None, prefix: str = "")
             raise SettingsError(
                 f"required key is missing ({_type_name(hints[name])})", key=dotted(name)
             )
-    obj = cls(**values)
+    try:
+        obj = cls(**values)   # a settings_class checks itself here (limits, then check())
+        if not getattr(cls, "__checks_itself__", False):
+            check = getattr(obj, "check", None)
+            if callable(check):
+                check()
+    except SettingsError as exc:
+        raise (exc.with_prefix(prefix) if prefix else exc) from None
+    return obj
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def validate_settings(obj: Any) -> None:
+    """Check a settings dataclass built in Python as :func:`build_settings` checks a TOML
+    table: every field's type (lists become tuples, integers floats where a number is
+    declared), its declared limits, then the class's own ``check()``. A field left at its
+    declared default is taken as it is (``inf`` may be a default that a case cannot write).
+    Raises :class:`SettingsError` naming the field."""
+    hints = _hints(type(obj))
+    for f in dataclasses.fields(obj):
+        if not f.init:
+            continue
+        value = getattr(obj, f.name)
+        if f.default is not _MISSING and value is f.default:
+            continue
+        converted = _convert(value, hints[f.name], f.name)
+        _check_limits(converted, f.metadata, f.name)
+        if converted is not value:
+            object.__setattr__(obj, f.name, converted)
     check = getattr(obj, "check", None)
     if callable(check):
-        try:
-            check()
-        except SettingsError as exc:
-            raise (exc.with_prefix(prefix) if prefix else exc) from None
-    return obj
+        check()
+
+
+def settings_class(cls: type) -> type:
+    """Declare a settings class: a frozen dataclass that checks itself when it is built.
+
+    ``MPSSettings(dp=-1)`` raises the same :class:`SettingsError` (naming ``dp``) as
+    ``dp = -1`` in a case file, so settings composed in Python are as strict as a case.
+    A ``__post_init__`` of the class's own runs first.
+    """
+    own = cls.__dict__.get("__post_init__")
+
+    def __post_init__(self: Any) -> None:
+        if own is not None:
+            own(self)
+        validate_settings(self)
+
+    cls.__post_init__ = __post_init__
+    cls.__checks_itself__ = True
+    return dataclasses.dataclass(frozen=True)(cls)
 
 
 def settings_to_dict(obj: Any) -> dict[str, Any]:

@@ -30,7 +30,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .config import param
+from .config import param, settings_class
 from .errors import CouplingError, SettingsError
 from .interface import Interface
 from .solver import Boundary, Solver, State
@@ -107,7 +107,7 @@ class Exchange:
         return out
 
 
-@dataclass(frozen=True)
+@settings_class
 class CouplingSettings:
     """The ``[coupling]`` table of a case file."""
 

@@ -13,12 +13,11 @@ from __future__ import annotations
 
 import abc
 import functools
-from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from .config import build_settings, param
+from .config import build_settings, param, settings_class
 from .errors import CouplingError, SettingsError
 from .interface import Interface
 from .registry import Registry
@@ -84,7 +83,7 @@ def _coordinate(points: np.ndarray, along: str) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
+@settings_class
 class InterpolateSettings:
     along: Literal["x", "z", "arclength"] = param(
         "x",
@@ -128,7 +127,7 @@ class Interpolate(Transfer):
 
 
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
+@settings_class
 class RunningAverageSettings:
     window: int = param(5, ge=1, doc="number of points in the centred window (odd)")
     fields: tuple[str, ...] = param((), doc="fields to smooth (default: all); others pass")
@@ -185,7 +184,7 @@ class RunningAverage(Transfer):
 
 
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
+@settings_class
 class LowpassSettings:
     cutoff: float = param(doc="shortest wavelength kept whole", unit="m", gt=0)
     fields: tuple[str, ...] = param((), doc="fields to filter (default: all); others pass")
@@ -268,7 +267,7 @@ class Lowpass(Transfer):
 
 
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
+@settings_class
 class CombineSettings:
     out: str = param(doc="name of the new field")
     terms: dict[str, float] = param(doc="field name -> coefficient, e.g. {p = 0.001, z = 9.81}")
@@ -296,7 +295,7 @@ class Combine(Transfer):
 
 
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
+@settings_class
 class RestoreSettings:
     field: str = param(doc="field the restoring term is added to (e.g. the head q, m^2/s^2)")
     strength: tuple[tuple[float, float], ...] = param(
@@ -339,7 +338,7 @@ class Restore(Transfer):
 
 
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
+@settings_class
 class TimeIntegralSettings:
     field: str = param(doc="integrand")
     out: str = param(doc="name of the integrated field")
@@ -420,7 +419,7 @@ class TimeIntegral(Transfer):
 
 
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
+@settings_class
 class RemoveMeanSettings:
     field: str = param(doc="field whose spatial mean is removed")
 
@@ -447,7 +446,7 @@ class RemoveMean(Transfer):
 
 
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
+@settings_class
 class SelectSettings:
     fields: tuple[str, ...] = param(doc="fields to keep", min_len=1)
     rename: dict[str, str] = param({}, doc="old name -> new name, applied after selecting")
@@ -465,7 +464,7 @@ class Select(Transfer):
         return data.replace(fields={s.rename.get(n, n): data.fields[n] for n in names}, time=t)
 
 
-@dataclass(frozen=True)
+@settings_class
 class ScaleSettings:
     field: str = param(doc="field to scale")
     factor: float = param(doc="multiplier")
@@ -485,7 +484,7 @@ class Scale(Transfer):
 
 
 # ---------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
+@settings_class
 class RelaxSettings:
     omega: float = param(0.5, gt=0.0, le=1.0, doc="weight of the new data")
     fields: tuple[str, ...] = param((), doc="fields to relax (default: all)")

@@ -15,14 +15,13 @@ product plus a three-point stencil.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import Literal
 
 import numpy as np
 
 from cosim import Boundary, CouplingError, Interface, SettingsError, Solver, SolverDiverged
-from cosim.config import param
+from cosim.config import param, settings_class
 
 from . import kernel
 from .geometry import build_mesh, rectangle_sides
@@ -30,7 +29,7 @@ from .geometry import build_mesh, rectangle_sides
 MATCHING = "matching"
 
 
-@dataclasses.dataclass(frozen=True)
+@settings_class
 class BEMSettings:
     """Settings of the lower-region BEM (``[solvers.<name>]`` with ``type = "bem"``)."""
 

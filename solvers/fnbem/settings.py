@@ -8,14 +8,14 @@ bottom is the matching line z = -matching_depth.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Literal
 
 from cosim import SettingsError
-from cosim.config import param
+from cosim.config import param, settings_class
 
 
-@dataclass(frozen=True)
+@settings_class
 class Mesh:
     """Element counts of the boundary (kept fixed during a run, so N never changes)."""
 
@@ -29,7 +29,7 @@ class Mesh:
                                 "> 1 refines towards the surface)", ge=1.0, le=50.0)
 
 
-@dataclass(frozen=True)
+@settings_class
 class Initial:
     """Initial free surface: still water or a linear standing wave (sloshing mode)."""
 
@@ -39,7 +39,7 @@ class Initial:
     amplitude: float = param(0.0, doc="standing-wave amplitude a", unit="m", ge=0.0)
 
 
-@dataclass(frozen=True)
+@settings_class
 class Wavemaker:
     """The wavemaker at the left end (x = 0).
 
@@ -65,7 +65,7 @@ class Wavemaker:
                          "rest", unit="m", gt=0.0)
 
 
-@dataclass(frozen=True)
+@settings_class
 class Beach:
     """Absorbing beach: damping of eta and phi on the free surface over [x_start, x_end].
 
@@ -79,7 +79,7 @@ class Beach:
     strength: float = param(3.0, doc="damping coefficient at x_end", unit="1/s", ge=0.0)
 
 
-@dataclass(frozen=True)
+@settings_class
 class Output:
     """What series() and snapshot() report."""
 
@@ -91,7 +91,7 @@ class Output:
                                   "(one extra solve for phi_t)")
 
 
-@dataclass(frozen=True)
+@settings_class
 class Settings:
     """Fully nonlinear 2D BEM numerical wave tank (mixed Eulerian-Lagrangian, RK4)."""
 

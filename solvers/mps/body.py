@@ -47,19 +47,18 @@ hardly moves; with the default coupling mass the load stays within 0.97..1.04 Mg
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from cosim import SettingsError
-from cosim.config import param
+from cosim.config import param, settings_class
 
 from . import polygon as P
 
 GROUP_BODY = 5
 
 
-@dataclass(frozen=True)
+@settings_class
 class BodySettings:
     """A rigid floating body (empty polygon: none). 2D: masses and forces per unit length."""
 

@@ -38,10 +38,10 @@ from typing import Literal
 import numpy as np
 from scipy.spatial import cKDTree
 
-from cosim.config import param
+from cosim.config import param, settings_class
 
 
-@dataclass(frozen=True)
+@settings_class
 class MatchingSettings:
     """What the matching row reports as its pressure ``p`` (only with tank.bottom = 'matching')."""
 

@@ -19,14 +19,13 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
 
 from cosim import Boundary, Interface, SettingsError, Solver, SolverDiverged
-from cosim.config import param
+from cosim.config import param, settings_class
 from cosim.waves import oscillation
 
 from . import _kernels as K
@@ -44,7 +43,7 @@ from .matching import MatchingSettings, fluid_head
 from .pressure import PressureSolver
 
 
-@dataclass(frozen=True)
+@settings_class
 class TankSettings:
     """Rectangular tank: x in [0, length], still water z = water_level; bottom at z = -depth."""
 
@@ -63,7 +62,7 @@ class TankSettings:
         "upper region; the end walls move vertically with it)")
 
 
-@dataclass(frozen=True)
+@settings_class
 class WavemakerSettings:
     """Prescribed-motion wavemaker at the left end; motion s(t) = cosim.waves.oscillation."""
 
@@ -79,7 +78,7 @@ class WavemakerSettings:
                                  unit="m", gt=0)
 
 
-@dataclass(frozen=True)
+@settings_class
 class SwaySettings:
     """Forced horizontal motion of the whole tank X(t) = oscillation(t, amplitude, period,
     ramp); computed in the tank frame with the inertial acceleration -X''(t)."""
@@ -92,7 +91,7 @@ class SwaySettings:
                           "zero (free sloshing afterwards)", ge=0)
 
 
-@dataclass(frozen=True)
+@settings_class
 class DampingSettings:
     """Damping zone (REFERENCES.md 1.4): each step ``u *= max(0, 1 - dt R x_rel^2)``, x_rel
     from 0 at x_start to 1 at x_end."""
@@ -102,7 +101,7 @@ class DampingSettings:
     strength: float = param(10.0, doc="R", unit="1/s", ge=0)
 
 
-@dataclass(frozen=True)
+@settings_class
 class Settings:
     """Settings of the 2D MPS solver (all SI)."""
 

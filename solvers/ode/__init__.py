@@ -13,12 +13,11 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
-from cosim.config import param
+from cosim.config import param, settings_class
 from cosim.errors import SettingsError, SolverDiverged
 from cosim.interface import Interface
 from cosim.solver import Boundary, Solver
@@ -26,7 +25,7 @@ from cosim.solver import Boundary, Solver
 __all__ = ["ODESolver", "ODESettings"]
 
 
-@dataclass(frozen=True)
+@settings_class
 class ODESettings:
     matrix: tuple[tuple[float, ...], ...] = param(doc="the full system matrix A (m x m), 1/s")
     x0: tuple[float, ...] = param(doc="initial value of the full state X (length m)")
