@@ -77,7 +77,7 @@ def main() -> None:
     ap.add_argument("--t-end", type=float, help="cut the case to this simulated time (s)")
     args = ap.parse_args()
     case = Path(args.case)
-    cosim = [sys.executable, "-m", "cosim", "run", "-q", "--threads", "1"]
+    cosim = [sys.executable, "-m", "cosim", "run", "-q", "--threads", "1", "--overwrite"]
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         serial_case = with_scheme(case, "serial", tmp, args.t_end)

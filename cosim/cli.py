@@ -72,8 +72,22 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     r = sub.add_parser("run", help="run a case file (also under mpirun -n 2)")
     r.add_argument("case", help="case file (.toml)")
-    r.add_argument("-o", "--output", help="run file to write (.h5); default from the case")
-    r.add_argument("--restart", metavar="CHECKPOINT", help="continue from a checkpoint file")
+    r.add_argument("-o", "--output", help="run file to write (.h5); default from the case. "
+                   "An existing file is not replaced without --overwrite")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace an existing run file and its .xdmf and checkpoints (never "
+                   "the case file)")
+    r.add_argument("--restart", metavar="CHECKPOINT",
+                   help="continue from a checkpoint file; the run file it belongs to (give the "
+                   "same -o as the run that wrote it) is continued in place, so -o must exist: "
+                   "a new -o is an error")
+    r.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="KEY=VALUE",
+                   help="change a key of the case, e.g. --set solvers.upper.dp=0.01 (repeat "
+                   "for more; VALUE is TOML, a bare word a string); validated like the file "
+                   "and recorded in the run file")
+    r.add_argument("--t-end", type=float, metavar="T",
+                   help="end time in s (the same as --set case.t_end=T)")
     r.add_argument("--threads", type=int, default=None,
                    help="numba and BLAS threads per rank (default: BLAS cores / ranks, "
                    "numba 1)")
@@ -147,10 +161,10 @@ def _run(args: argparse.Namespace) -> int:
         transport = MPITransport()
     rank = transport.rank
     try:
-        case = load_case(args.case)
+        case = load_case(args.case, _overrides(args))
         bar = None if args.quiet or rank != 0 else _progress_bar(case.case.n_steps)
         runner = Runner(case, args.output, restart=args.restart, transport=transport,
-                        progress=bar.update if bar else None)
+                        progress=bar.update if bar else None, overwrite=args.overwrite)
         if ranks > 1:
             labels: dict[int, list[str]] = {}
             for n, r in runner.coupling.ranks.items():
@@ -190,6 +204,17 @@ def _run(args: argparse.Namespace) -> int:
             traceback.print_exc()
             return _fail(transport, ranks, f"{type(exc).__name__}: {exc}", EXIT_FAILED)
         raise
+
+
+def _overrides(args: argparse.Namespace) -> dict:
+    """--set KEY=VALUE and --t-end T as the overrides of load_case (the last one of a key
+    wins)."""
+    from .case import parse_override
+
+    out = dict(parse_override(text) for text in args.overrides)
+    if args.t_end is not None:
+        out["case.t_end"] = args.t_end
+    return out
 
 
 def _fail(transport, ranks: int, message: str, code: int, report: bool = True) -> int:

@@ -38,13 +38,22 @@ class Runner:
 
     Parameters
     ----------
-    case : a validated :class:`~cosim.case.Case`.
+    case : a validated :class:`~cosim.case.Case` (:meth:`from_coupling` makes one of a
+        coupling composed in Python).
     output : the run file to write (default from the case).
-    restart : a checkpoint to continue from; the run file is then continued in place.
+    restart : a checkpoint to continue from. The run file is then continued in place: it must
+        be the run file the checkpoint belongs to (its own earlier records up to the
+        checkpoint are kept); a run file that does not exist yet is an error, as is a case
+        that differs from the checkpoint's in a setting of its solvers, coupling, exchanges,
+        dt or t_start (the error names the key), or a t_end not after the checkpoint.
     transport : MPI transport (default: one process).
     progress : callback after every step (rank 0 only).
     keep_last_good : keep a copy of the state before every step, so that a diverging step can
         be undone and the last good state written (costs one state copy per step).
+    overwrite : replace an existing run file and the files beside it that the run writes (the
+        ``.xdmf`` sidecar, the checkpoints). Without it a file that exists is a SettingsError
+        (a restart continuing its own run file in place excepted); the case file itself is
+        never overwritten.
     """
 
     def __init__(
@@ -56,6 +65,7 @@ class Runner:
         transport: Transport = LOCAL,
         progress: Progress | None = None,
         keep_last_good: bool = True,
+        overwrite: bool = False,
     ) -> None:
         self.case = case
         self.output = case.output_path(str(output) if output else None)
@@ -63,16 +73,126 @@ class Runner:
         self.transport = transport
         self.progress = progress
         self.keep_last_good = keep_last_good
+        self.is_writer = transport.rank == WRITER_RANK
+        self._restart_data = self._read_restart() if self.restart is not None else None
+        if self.is_writer:
+            self._check_paths(overwrite)
         self.coupling: Coupling = case.build(transport)
         self.writer: RunWriter | None = None
         self._last_record: float | None = None
-        self.is_writer = transport.rank == WRITER_RANK
-        if self.is_writer and not self.output.parent.is_dir():
+
+    @classmethod
+    def from_coupling(
+        cls,
+        coupling: Coupling,
+        output: str | Path | None = None,
+        *,
+        t_end: float,
+        dt: float,
+        t_start: float = 0.0,
+        interval: float = 0.0,
+        checkpoint: float = 0.0,
+        name: str = "",
+        **kwargs: Any,
+    ) -> Runner:
+        """Run a coupling composed in Python (``Coupling({...}, exchanges, settings)``) like a
+        case: a run file with records every ``interval`` s (0: every step), checkpoints every
+        ``checkpoint`` s (0: none), progress, restart. The times are validated as the keys of
+        a case file's ``[case]`` / ``[output]`` / ``[checkpoint]`` tables; ``kwargs`` are
+        those of :class:`Runner` (``restart``, ``progress``, ``overwrite``, ...). The
+        coupling's transport is the run's."""
+        from .case import case_for_coupling
+
+        case = case_for_coupling(coupling, t_end=t_end, dt=dt, t_start=t_start, name=name,
+                                 interval=interval, checkpoint=checkpoint)
+        if output is None:
+            raise SettingsError("a composed coupling has no case file to name the run file "
+                                "after: give output", key="output.path", source=case.source)
+        return cls(case, output, transport=coupling.transport, **kwargs)
+
+    # -- the files of a run --------------------------------------------------------------------
+    def _check_paths(self, overwrite: bool) -> None:
+        """Refuse to write over what the user did not ask to replace (see ``overwrite``)."""
+        case, out = self.case, self.output
+        if not out.parent.is_dir():
+            raise SettingsError(f"the output directory '{out.parent}' does not exist",
+                                key="output.path", source=case.source)
+        ck = case.checkpoint_path(out)
+        sides = [p for p in (case.xdmf_path(out), ck, case.lastgood_path(out)) if p]
+        case_file = Path(case.source)
+        for p in [out, *sides]:
+            if p.is_dir():
+                raise SettingsError(f"'{p}' is a directory; the run writes files here: give a "
+                                    f"file name, e.g. -o {p / (case_file.stem + '.h5')}")
+            if _same_file(p, case_file):
+                raise SettingsError(f"'{p}' is the case file; the run will not write over it: "
+                                    "choose another -o (or output.path / checkpoint.path)")
+            if self.restart is not None and p != ck and _same_file(p, self.restart):
+                raise SettingsError(f"'{p}' is the checkpoint given to --restart; the run "
+                                    "will not write over it: choose another -o")
+        if self.restart is not None:
+            self._check_run_file_of_checkpoint()
+            return
+        if overwrite:
+            return
+        existing = [p for p in [out, *sides] if p.exists()]
+        if existing:
+            what = (f"'{existing[0]}' exists" if len(existing) == 1 else
+                    "these files exist: " + ", ".join(f"'{p}'" for p in existing))
+            raise SettingsError(f"{what}; add --overwrite to replace "
+                                f"{'it' if len(existing) == 1 else 'them'}, or choose another "
+                                "-o (a run continues its own file with --restart)")
+
+    def _read_restart(self) -> dict[str, Any]:
+        """The checkpoint to continue from, checked against this case: the same settings, a
+        t_end after it."""
+        path = self.restart
+        assert path is not None
+        ck = _read_checkpoint(path, self.case.source)
+        self._check_same_case(ck["case_toml"], self.case.resolved_toml())
+        cs = self.case.case
+        if ck["step"] >= cs.n_steps:
             raise SettingsError(
-                f"the output directory '{self.output.parent}' does not exist",
-                key="output.path",
-                source=case.source,
-            )
+                f"the checkpoint {path} is at t = {ck['time']:g} s (step {ck['step']}) and "
+                f"t_end = {cs.t_end:g} s is not later: nothing to continue; give a later "
+                "--t-end", key="case.t_end", source=self.case.source)
+        return ck
+
+    def _check_run_file_of_checkpoint(self) -> None:
+        """With --restart: the output is the run file the checkpoint belongs to."""
+        import h5py
+
+        from .io.hdf5 import open_run_file
+
+        out, ck = self.output, self._restart_data
+        assert ck is not None and self.restart is not None
+        if not out.exists():
+            guess = _run_file_of(self.restart)
+            hint = (f"; it is probably '{guess}': add -o {guess}" if guess and guess.exists()
+                    and guess != out else "")
+            raise SettingsError(
+                f"--restart continues the run file of the checkpoint in place, and '{out}' "
+                f"does not exist{hint}")
+        try:
+            with open_run_file(out, "r", attempts=3) as f:
+                saved = f["meta/case_toml"][()] if "meta/case_toml" in f else None
+                lengths = {k: f[k].shape[0] for k in ck["counts"] if isinstance(f.get(k),
+                                                                                h5py.Dataset)}
+        except OSError:
+            saved, lengths = None, {}
+        if saved is None:
+            raise SettingsError(f"'{out}' is not a cosim run file, so --restart cannot continue "
+                                "it: give -o the run file of the checkpoint")
+        saved = saved.decode() if isinstance(saved, bytes) else str(saved)
+        short = [k for k, n in ck["counts"].items() if lengths.get(k, -1) < n]
+        try:
+            self._check_same_case(ck["case_toml"], saved, what=("the checkpoint", "the run file"))
+        except SettingsError as exc:
+            raise SettingsError(f"'{out}' is not the run file of the checkpoint {self.restart}: "
+                                f"{exc.message}") from None
+        if short:
+            raise SettingsError(f"'{out}' is not the run file of the checkpoint {self.restart}: "
+                                f"it has fewer records ({short[0]}) than the checkpoint counts")
 
     # ---------------------------------------------------------------------------------------
     def run(self) -> RunResult:
@@ -84,9 +204,8 @@ class Runner:
         )
         toml = self.case.resolved_toml()
         ck_path = self.case.checkpoint_path(self.output)
-        if self.restart is not None:
-            ck = read_checkpoint(self.restart)
-            self._check_same_case(ck["case_toml"], toml)
+        if self._restart_data is not None:
+            ck = self._restart_data
             c.initialize(cs.t_start)
             c.restore_state(ck["states"][str(self.transport.rank)])
             step0 = ck["step"]
@@ -99,6 +218,8 @@ class Runner:
             if self.is_writer:
                 self.writer = RunWriter(self.output, toml, c.ranks, _now(),
                                         xdmf=self.case.output.xdmf)
+                if self.case.overrides:
+                    _record_overrides(self.output, self.case.overrides)
             self._record(cs.t_start)
         status = "running"
         step = step0
@@ -246,22 +367,116 @@ class Runner:
             self.writer.set_status(status)
         self.coupling.finalize()
 
-    def _check_same_case(self, saved: str, current: str) -> None:
+    def _check_same_case(self, saved: str, current: str,
+                         what: tuple[str, str] = ("the checkpoint", "the case")) -> None:
+        """The settings a continued run must share with the one it continues: the solvers,
+        the coupling, the exchanges, case.dt and case.t_start. A difference is a SettingsError
+        naming the first key that differs and both values."""
         import tomllib
 
         a, b = tomllib.loads(saved), tomllib.loads(current)
-        for part in ("solvers", "coupling", "exchange"):
-            if a.get(part) != b.get(part):
+        for part in ("solvers", "coupling", "exchange", "case.dt", "case.t_start"):
+            section, _, key = part.partition(".")
+            va, vb = a.get(section, {}), b.get(section, {})
+            if key:
+                va, vb = va.get(key), vb.get(key)
+            diff = _first_difference(va, vb, part)
+            if diff is not None:
+                k, x, y = diff
                 raise SettingsError(
-                    f"the checkpoint was written by a case with different [{part}] settings; "
-                    "restart needs the same solvers, coupling and exchanges",
-                    source=str(self.restart),
-                )
-        if a["case"]["dt"] != b["case"]["dt"] or a["case"]["t_start"] != b["case"]["t_start"]:
-            raise SettingsError(
-                "the checkpoint was written with a different case.dt or case.t_start",
-                source=str(self.restart),
-            )
+                    f"{k}: {_show(x)} in {what[0]}, {_show(y)} in {what[1]}; a restart needs "
+                    "the same solvers, coupling, exchanges, dt and t_start",
+                    source=str(self.restart))
+
+
+_ABSENT = object()
+
+
+def _first_difference(a: Any, b: Any, key: str) -> tuple[str, Any, Any] | None:
+    """The first dotted key at which two parsed TOML values differ, with both values."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in [*a, *(k for k in b if k not in a)]:
+            d = _first_difference(a.get(k, _ABSENT), b.get(k, _ABSENT), f"{key}.{k}")
+            if d is not None:
+                return d
+        return None
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            d = _first_difference(x, y, f"{key}[{i}]")
+            if d is not None:
+                return d
+        return None
+    return None if a == b else (key, a, b)
+
+
+def _show(v: Any) -> str:
+    if v is _ABSENT:
+        return "absent"
+    if isinstance(v, list):
+        return f"{len(v)} entries" if v and isinstance(v[0], dict) else repr(v)
+    if isinstance(v, dict):
+        return "a table"
+    return repr(v) if isinstance(v, str) else str(v)
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.exists() and b.exists() and a.samefile(b)
+    except OSError:
+        return False
+
+
+def _run_file_of(checkpoint: Path) -> Path | None:
+    """The run file a checkpoint of the default name (OUT.ckpt.h5) belongs to."""
+    for tail in (".lastgood.ckpt.h5", ".ckpt.h5"):
+        if checkpoint.name.endswith(tail):
+            return checkpoint.with_name(checkpoint.name[: -len(tail)] + ".h5")
+    return None
+
+
+def _read_checkpoint(path: Path, case_source: str) -> dict[str, Any]:
+    """read_checkpoint, with a SettingsError for what is not a checkpoint (a missing file, the
+    case file, a run file, any other file)."""
+    import h5py
+
+    if not path.exists():
+        raise SettingsError("--restart: no such checkpoint file", source=str(path))
+    if path.is_dir():
+        raise SettingsError("--restart: a directory, not a checkpoint file", source=str(path))
+    if _same_file(path, Path(case_source)):
+        raise SettingsError("--restart takes a checkpoint (OUT.ckpt.h5, written every "
+                            "checkpoint.interval and when a run is stopped), not the case file",
+                            source=str(path))
+    try:
+        with h5py.File(path, "r", locking=False) as f:
+            kind = ("checkpoint" if "meta" in f and "step" in f["meta"].attrs and "state" in f
+                    else "run" if "meta/status" in f else "other")
+    except OSError:
+        kind = "not hdf5"
+    if kind == "run":
+        ck = path.with_suffix(".ckpt.h5")
+        raise SettingsError("--restart takes a checkpoint, and this is a run file" +
+                            (f"; its checkpoint is probably {ck}" if ck.exists() else ""),
+                            source=str(path))
+    if kind != "checkpoint":
+        raise SettingsError("--restart: not a cosim checkpoint (an HDF5 file written every "
+                            "checkpoint.interval as OUT.ckpt.h5)", source=str(path))
+    try:
+        return read_checkpoint(path)
+    except (OSError, KeyError, ValueError) as exc:
+        raise SettingsError(f"--restart: cannot read the checkpoint ({exc})",
+                            source=str(path)) from None
+
+
+def _record_overrides(path: Path, overrides: dict[str, Any]) -> None:
+    """The --set values of the run, as JSON in the attribute /meta overrides (the resolved
+    case_toml beside it already holds their effect)."""
+    import json
+
+    from .io.hdf5 import open_run_file
+
+    with open_run_file(path, "r+") as f:
+        f["meta"].attrs["overrides"] = json.dumps(overrides)
 
 
 def _now() -> str:
