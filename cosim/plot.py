@@ -1,6 +1,8 @@
 """PNG plots of a run file: every solver's time series, its snapshots, the coupling fields.
 
-matplotlib is imported here only (``cosim plot``); nothing else in cosim needs it.
+matplotlib is imported here only (``cosim plot``); nothing else in cosim needs it. The file may
+belong to a run that is still writing it: a record being written has grown some datasets of its
+group and not yet the others, so every group is read up to its last complete record.
 """
 
 from __future__ import annotations
@@ -37,19 +39,27 @@ def plot_run(path: Path, outdir: Path | None = None, max_snapshots: int = 4) -> 
     with _open(path) as f:
         if "meta" not in f:
             raise SettingsError("not a cosim run file (no /meta)", source=str(path))
+        from .io.hdf5 import complete_lengths
+
+        lengths = complete_lengths(f)
+
+        def read(ds) -> np.ndarray:
+            """A growable dataset up to its group's last complete record."""
+            return ds[: lengths.get(ds.name.lstrip("/"), ds.shape[0])]
+
         for solver in f:
             if solver in ("meta", "coupling"):
                 continue
             g = f[solver]
             if "series" in g:
                 s = g["series"]
-                t = s["time"][:]
+                t = read(s["time"])
                 names = [k for k in s if k != "time"]
-                if names:
+                if names and len(t):
                     fig, axes = plt.subplots(len(names), 1, figsize=(8, 2.2 * len(names)),
                                              sharex=True, squeeze=False)
                     for ax, k in zip(axes[:, 0], names, strict=True):
-                        v = s[k][:]
+                        v = read(s[k])
                         ax.plot(t, v.reshape(len(t), -1))
                         ax.set_ylabel(k)
                         ax.grid(alpha=0.3)
@@ -59,9 +69,11 @@ def plot_run(path: Path, outdir: Path | None = None, max_snapshots: int = 4) -> 
                     written.append(_save(fig, outdir / f"{solver}_series.png"))
             if "snapshots" in g:
                 s = g["snapshots"]
-                times, off = s["time"][:], s["offset"][:]
+                times, off = read(s["time"]), read(s["offset"])
                 fields = [k for k in s if k not in ("time", "offset", "points")]
                 colour = "p" if "p" in fields else (fields[0] if fields else None)
+                if len(times) == 0:
+                    continue
                 picks = np.unique(np.linspace(0, len(times) - 1, min(max_snapshots, len(times)))
                                   .round().astype(int))
                 fig, axes = plt.subplots(len(picks), 1, figsize=(10, 2.6 * len(picks)),
@@ -86,15 +98,15 @@ def plot_run(path: Path, outdir: Path | None = None, max_snapshots: int = 4) -> 
                 if label == "steps":
                     continue
                 g = f["coupling"][label]
-                t = g["time"][:]
-                pts = g["points"][:]
+                t = read(g["time"])
+                pts = read(g["points"])
                 fields = [k for k in g if k not in ("time", "points")]
                 if not fields or len(t) == 0:
                     continue
                 fig, axes = plt.subplots(len(fields), 2, figsize=(11, 2.4 * len(fields)),
                                          squeeze=False)
                 for row, k in enumerate(fields):
-                    v = g[k][:]
+                    v = read(g[k])
                     if v.ndim == 2:
                         axes[row, 0].plot(pts[-1][:, 0], v[-1])
                         axes[row, 0].set_xlabel("x (m) at the last record")
