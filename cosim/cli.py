@@ -81,13 +81,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="continue from a checkpoint file; the run file it belongs to (give the "
                    "same -o as the run that wrote it) is continued in place, so -o must exist: "
                    "a new -o is an error")
-    r.add_argument("--set", dest="overrides", action="append", default=[],
-                   metavar="KEY=VALUE",
-                   help="change a key of the case, e.g. --set solvers.upper.dp=0.01 (repeat "
-                   "for more; VALUE is TOML, a bare word a string); validated like the file "
-                   "and recorded in the run file")
-    r.add_argument("--t-end", type=float, metavar="T",
-                   help="end time in s (the same as --set case.t_end=T)")
+    _add_overrides(r)
     r.add_argument("--threads", type=int, default=None,
                    help="numba and BLAS threads per rank (default: BLAS cores / ranks, "
                    "numba 1)")
@@ -102,6 +96,17 @@ def _parser() -> argparse.ArgumentParser:
                         "its last complete record) so that any HDF5 reader opens it")
     rp.add_argument("output", help="run file (.h5)")
     return p
+
+
+def _add_overrides(p: argparse.ArgumentParser) -> None:
+    """--set and --t-end, read by :func:`_overrides` into the overrides of load_case."""
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="KEY=VALUE",
+                   help="change a key of the case, e.g. --set solvers.upper.dp=0.01 (repeat "
+                   "for more; VALUE is TOML, a bare word a string); validated like the file "
+                   "and recorded in the run file")
+    p.add_argument("--t-end", type=float, metavar="T",
+                   help="end time in s (the same as --set case.t_end=T)")
 
 
 def main(argv: list[str] | None = None) -> int:
