@@ -212,6 +212,8 @@ class Runner:
             if self.is_writer:
                 self.writer = RunWriter(self.output, toml, c.ranks, _now(), resume=ck["counts"],
                                         xdmf=self.case.output.xdmf)
+                if self.case.overrides:
+                    _record_overrides(self.output, self.case.overrides)
         else:
             step0 = 0
             c.initialize(cs.t_start)
@@ -470,13 +472,16 @@ def _read_checkpoint(path: Path, case_source: str) -> dict[str, Any]:
 
 def _record_overrides(path: Path, overrides: dict[str, Any]) -> None:
     """The --set values of the run, as JSON in the attribute /meta overrides (the resolved
-    case_toml beside it already holds their effect)."""
+    case_toml beside it already holds their effect). A restart adds its own to those of the
+    run it continues (a later value of a key wins)."""
     import json
 
     from .io.hdf5 import open_run_file
 
     with open_run_file(path, "r+") as f:
-        f["meta"].attrs["overrides"] = json.dumps(overrides)
+        meta = f["meta"]
+        merged = {**json.loads(meta.attrs.get("overrides", "{}")), **overrides}
+        meta.attrs["overrides"] = json.dumps(merged)
 
 
 def _now() -> str:

@@ -99,6 +99,7 @@ def test_restart_continues_its_own_run_file_in_place(write_case, tmp_path):
     assert r.returncode == 0, r.stderr
     with h5py.File(out, "r") as f:
         np.testing.assert_allclose(f["a/series/time"][:], np.linspace(0, 0.6, 7), atol=1e-12)
+        assert json.loads(f["meta"].attrs["overrides"]) == {"case.t_end": 0.6}
 
 
 # -- one-line errors instead of tracebacks -------------------------------------------------------
