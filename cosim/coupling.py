@@ -31,7 +31,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .config import param
+from .config import param, settings_class
 from .errors import CouplingError, SettingsError
 from .interface import Interface
 from .solver import Boundary, Solver, State
@@ -120,7 +120,7 @@ class Exchange:
         return out
 
 
-@dataclass(frozen=True)
+@settings_class
 class CouplingSettings:
     """The ``[coupling]`` table of a case file."""
 
