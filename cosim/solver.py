@@ -5,6 +5,11 @@ Lifecycle, as in preCICE's participant: ``initialize(t0)``; then per coupling st
 outgoing boundary; ``save_state``/``restore_state`` when the coupling iterates or checkpoints;
 ``finalize()`` at the end. A solver knows nothing about the solver on the other side of a
 boundary: the coupling converts one's fields into the other's through transfer operators.
+
+Two optional class methods describe a case before anything is built, from the settings alone
+(``cosim check`` uses them): :meth:`Solver.geometry` (where the domain, its coupling boundaries
+and its gauges, probes and moving parts lie) and :meth:`Solver.estimate` (how many particles or
+elements and how many bytes the solver will hold).
 """
 
 from __future__ import annotations
@@ -12,7 +17,7 @@ from __future__ import annotations
 import abc
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
@@ -21,6 +26,67 @@ from .interface import Interface
 
 State = dict[str, Any]
 """A solver's full state: a flat mapping of names to numpy arrays, numbers or strings."""
+
+
+@dataclass(frozen=True)
+class Extent:
+    """Where a part of a solver's domain lies at rest, in the case's frame (x along the tank,
+    z up, still water at z = 0), m.
+
+    Parameters
+    ----------
+    what : a few words for messages, e.g. ``"the matching row"``, ``"gauge 2"``.
+    x, z : (low, high) ranges; a horizontal line has ``z[0] == z[1]``, a gauge (which samples
+        a whole column) ``z = (-inf, inf)``.
+    keys : the settings key (relative to the solver's table) and its value that place each
+        edge, by edge name ``"x0"``, ``"x1"``, ``"z0"``, ``"z1"`` (messages name them).
+    points : a coupling boundary's x of its interface points at rest, in order of x (empty if
+        not known or not a boundary).
+    clearance : how far above the domain's bottom the part must stay, m (e.g. a particle
+        layer between a plunger's bottom and the particle layer's bottom).
+    """
+
+    what: str
+    x: tuple[float, float]
+    z: tuple[float, float]
+    keys: Mapping[str, tuple[str, float]] = field(default_factory=dict)
+    points: tuple[float, ...] = ()
+    clearance: float = 0.0
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """A solver's geometry from its settings (:meth:`Solver.geometry`).
+
+    Parameters
+    ----------
+    resolution : the solver's length scale, m (particle spacing, shortest element); positions
+        that must agree between solvers are compared to a small fraction of it.
+    domain : the region the solver discretises (for an MPS, its particle layer).
+    boundaries : coupling boundary name -> its extent (the boundaries of :meth:`boundaries`).
+    inside : gauges, probes, bodies and wavemakers, each of which must lie in ``domain``.
+    """
+
+    resolution: float
+    domain: Extent
+    boundaries: Mapping[str, Extent] = field(default_factory=dict)
+    inside: tuple[Extent, ...] = ()
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The size of a solver before it is built (:meth:`Solver.estimate`).
+
+    Parameters
+    ----------
+    count : number of particles or elements.
+    unit : what ``count`` counts (``"particles"``, ``"elements"``).
+    bytes : estimated peak memory of the solver's state and work arrays, B.
+    """
+
+    count: int
+    unit: str
+    bytes: float
 
 
 @dataclass(frozen=True)
@@ -68,6 +134,19 @@ class Solver(abc.ABC):
     def max_stable_dt(self) -> float:
         """The largest time step (s) the solver admits in its current state. Default: inf."""
         return math.inf
+
+    # --- description before a run (cosim check) --------------------------------------------
+    @classmethod
+    def geometry(cls, settings: Any) -> Geometry | None:
+        """The domain, coupling boundaries, gauges and moving parts of a solver with these
+        settings, computed without building it. Default: None (nothing to cross-check)."""
+        return None
+
+    @classmethod
+    def estimate(cls, settings: Any) -> Estimate | None:
+        """Particle or element count and memory of a solver with these settings, computed
+        without building it (building is what runs out of memory). Default: None (unknown)."""
+        return None
 
     # --- interfaces ------------------------------------------------------------------------
     @abc.abstractmethod

@@ -23,6 +23,7 @@ import numpy as np
 
 from cosim import Boundary, CouplingError, Interface, SettingsError, Solver, SolverDiverged
 from cosim.config import param
+from cosim.solver import Estimate, Extent, Geometry
 
 from . import kernel
 from .geometry import build_mesh, rectangle_sides
@@ -91,6 +92,37 @@ class BEMSolver(Solver):
         self.mesh = None
         self._phi = None
         self._u = None
+
+    # --- before a run ------------------------------------------------------------------
+    # Dense (N, N) float64 matrices held at the peak of initialize (G, H, the system, its LU,
+    # the two right-hand-side maps, a temporary): peak RSS slope between spacing 5 and 2.5 mm
+    # (2,144 and 4,284 nodes) of cases/bem_lower/case.toml's region, 56 B per N^2.
+    DENSE_MATRICES = 7
+
+    @classmethod
+    def geometry(cls, settings: BEMSettings) -> Geometry:
+        """The region [0, length] x [-depth, -matching_depth] and its top side, the matching
+        line (its nodes as the mesh places them; the mesh alone is cheap)."""
+        s = settings
+        mesh = build_mesh(s.sides(), key_prefix="")
+        top = mesh.side_nodes(MATCHING)[::-1]
+        ends = mesh.nodes[mesh.elements]
+        shortest = float(np.hypot(*(ends[:, 1] - ends[:, 0]).T).min())
+        edges = {"x1": ("length", s.length), "z1": ("matching_depth", s.matching_depth)}
+        domain = Extent("the lower region", (0.0, s.length), (-s.depth, -s.matching_depth),
+                        {**edges, "z0": ("depth", s.depth)})
+        line = Extent("the matching line", (0.0, s.length),
+                      (-s.matching_depth, -s.matching_depth),
+                      {**edges, "z0": ("matching_depth", s.matching_depth)},
+                      points=tuple(mesh.nodes[top, 0]))
+        return Geometry(shortest, domain, {MATCHING: line})
+
+    @classmethod
+    def estimate(cls, settings: BEMSettings) -> Estimate:
+        """Elements of the mesh; :attr:`DENSE_MATRICES` dense (N, N) matrices of N nodes."""
+        mesh = build_mesh(settings.sides(), key_prefix="")
+        n = len(mesh.nodes)
+        return Estimate(len(mesh.elements), "elements", cls.DENSE_MATRICES * 8.0 * n * n)
 
     # --- lifecycle ---------------------------------------------------------------------
     def initialize(self, t0: float) -> None:

@@ -23,6 +23,7 @@ from scipy.interpolate import CubicSpline
 
 from cosim import Boundary as CBoundary
 from cosim import Interface, Solver, SolverDiverged
+from cosim.solver import Estimate, Extent, Geometry
 
 from . import _bem, _kernels
 from .bvp import LinearSolver, SolveFailed, segment_velocity, solve, surface_velocity
@@ -81,6 +82,50 @@ class FNBEMSolver(Solver):
         self._step = (0.0, 1.0)  # (start, length) of the advance being taken
         self._in_advance = False
         self.refs = {}
+
+    # --- before a run ----------------------------------------------------------------------
+    # Dense (N, N) float64 matrices at the peak of a step (G, H, the system, its LU, phi_t's
+    # solve): peak RSS slope between demo.toml's upper mesh times 8 and 12 (2,110 and 3,162
+    # nodes), 41 B per N^2.
+    DENSE_MATRICES = 5
+
+    @classmethod
+    def geometry(cls, settings: Settings) -> Geometry:
+        """The tank x in [0, length] above z = -depth (or above the matching line z =
+        -matching_depth, whose nodes are spaced evenly), its gauges and the plunger's bottom."""
+        s, m = settings, settings.mesh
+        hb = s.bottom_depth
+        key = "matching_depth" if s.bottom == "matching" else "depth"
+        edges = {"x1": ("length", s.length), "z0": (key, hb)}
+        domain = Extent("the tank", (0.0, s.length), (-hb, math.inf), edges)
+        bounds = {}
+        if s.bottom == "matching":
+            bounds["matching"] = Extent("the matching line", (0.0, s.length), (-hb, -hb),
+                                        {**edges, "z1": (key, hb)},
+                                        points=tuple(np.linspace(0.0, s.length, m.bottom + 1)))
+        inside = [Extent("the gauge", (x, x), (-math.inf, math.inf),
+                         {"x0": (f"output.gauges[{i}]", x), "x1": (f"output.gauges[{i}]", x)})
+                  for i, x in enumerate(s.output.gauges)]
+        wm = s.wavemaker
+        if wm.kind == "plunger":
+            inside.append(Extent(
+                "the plunger's bottom at its lowest (draft + amplitude)", (0.0, wm.width),
+                (-wm.draft - wm.amplitude, -wm.draft + wm.amplitude),
+                {"x1": ("wavemaker.width", wm.width), "z0": ("wavemaker.draft", wm.draft)}))
+        shortest = min(s.length / m.free_surface, s.length / m.bottom,
+                       hb / m.walls / m.wall_grading)
+        return Geometry(shortest, domain, bounds, tuple(inside))
+
+    @classmethod
+    def estimate(cls, settings: Settings) -> Estimate:
+        """Elements of the boundary at rest; :attr:`DENSE_MATRICES` dense (N, N) matrices."""
+        tank = Tank(settings)
+        x = np.linspace(tank.left_x(0.0, 0.0), settings.length, settings.mesh.free_surface + 1)
+        z = np.zeros_like(x)
+        tank.snap_ends(0.0, x, z)
+        bnd = tank.boundary(0.0, x, z)
+        n = bnd.nodes.shape[0]
+        return Estimate(len(bnd.elements), "elements", cls.DENSE_MATRICES * 8.0 * n * n)
 
     # --- lifecycle -------------------------------------------------------------------------
     def initialize(self, t0: float) -> None:

@@ -119,6 +119,43 @@ def tank(dp: float, length: float, bottom_z: float, top_z: float, fluid_x: tuple
                    column=column[order].copy())
 
 
+def tank_counts(dp: float, length: float, bottom_z: float, top_z: float,
+                fluid_x: tuple[float, float], fluid_top: float, layers: int = 4,
+                bottom: str = "wall",
+                boxes: tuple[tuple[float, float, float, float], ...] = ()) -> tuple[int, int]:
+    """(fluid, total) particle counts of :func:`tank` with the same arguments, without building
+    the lattice: every rule of :func:`tank` is a product of a rule on the column and one on the
+    row, so each is counted on the two axes (memory of order nx + nz, not nx nz)."""
+    nx = int(round(length / dp))
+    ix = np.arange(-layers, nx + layers)
+    xs = (ix + 0.5) * dp
+    if bottom == "wall":
+        kz = np.arange(-layers, int(np.ceil((top_z - bottom_z) / dp)))
+        zs = bottom_z + (kz + 0.5) * dp
+        in_z = kz >= 0
+    else:
+        kz = np.arange(-(layers - 1), int(np.ceil((top_z - bottom_z) / dp)) + 1)
+        zs = bottom_z + kz * dp
+        in_z = kz >= 1
+    in_x = (ix >= 0) & (ix <= nx - 1)
+    eps = 1e-6 * dp
+    fx = in_x & (xs > fluid_x[0]) & (xs < fluid_x[1])
+    fz = in_z & (zs <= fluid_top - 0.5 * dp + eps)
+    count = lambda a, b: int(np.count_nonzero(a)) * int(np.count_nonzero(b))
+    fluid = count(fx, fz)
+    solid = ix.size * kz.size - count(in_x, in_z)   # every node outside the fluid box
+    for (bx0, bx1, bz0, bz1) in boxes:
+        bx, bz = (xs > bx0) & (xs < bx1), (zs > bz0) & (zs < bz1)
+        fluid -= count(fx & bx, fz & bz)
+        # layer of a box node: ceil(min(distance to the box's edges) / dp), the smaller of
+        # the column's and the row's
+        cx = np.ceil(np.minimum(xs - bx0, bx1 - xs) / dp - 1e-9)
+        cz = np.ceil(np.minimum(zs - bz0, bz1 - zs) / dp - 1e-9)
+        bx, bz = bx & in_x, bz & in_z
+        solid += count(bx, bz) - count(bx & (cx > layers), bz & (cz > layers))
+    return fluid, fluid + solid
+
+
 def lattice_constants(re: float, ktype: int = 0, dp: float = 1.0) -> tuple[float, float]:
     """``n0 = sum_j K(r_j)`` and ``sum_j K(r_j) r_j^2`` over a full square lattice of spacing dp
     around one particle (Koshizuka & Oka 1996: n0 and ``lambda = sum K r^2 / sum K`` must come

@@ -27,10 +27,12 @@ import scipy.sparse as sp
 
 from cosim import Boundary, Interface, SettingsError, Solver, SolverDiverged
 from cosim.config import param
+from cosim.solver import Estimate, Extent, Geometry
 from cosim.waves import oscillation
 
 from . import _kernels as K
 from . import body as B  # BODY (issue 8): floating rigid body
+from . import polygon as P
 from .geometry import (
     GROUP_FIXED,
     GROUP_LEFT_END,
@@ -39,6 +41,7 @@ from .geometry import (
     GROUP_WAVEMAKER,
     lattice_constants,
     tank,
+    tank_counts,
 )
 from .matching import MatchingSettings, fluid_head
 from .pressure import PressureSolver
@@ -349,6 +352,77 @@ class MPSSolver(Solver):
         self.cpu_timings: dict[str, float] = {}
         self._cpu_tic = 0.0
         self.last_solve = None
+
+    # ------------------------------------------------------------------ before a run
+    # Peak RSS per particle (fluid, wall, dummy): the slope between dp 5 and 2.5 mm (34,424 and
+    # 127,272 particles) of demo_mps.toml's upper region, initialize + 20 sub-steps: 2.9 kB
+    # with skin 0.3, 3.1 kB with skin 1.0 (neighbour lists, PPE matrix, AMG hierarchy).
+    BYTES_PER_PARTICLE = 3100.0
+
+    @staticmethod
+    def _plunger_box(s: Settings) -> tuple[tuple[float, float, float, float], ...]:
+        """The plunger's box as :meth:`initialize` places it (none without a plunger)."""
+        t, w = s.tank, s.wavemaker
+        if w.kind != "plunger":
+            return ()
+        return ((0.0, w.plunger_width, t.water_level - w.plunger_draft,
+                 t.water_level + t.wall_height),)
+
+    @classmethod
+    def geometry(cls, settings: Settings) -> Geometry:
+        """The particle layer x in [0, length], z in [-depth, water_level + wall_height]; the
+        matching row z = -depth (its particles at the cell centres x = (i + 1/2) dp); gauges,
+        probes and the plunger's bottom over its stroke."""
+        s, t = settings, settings.tank
+        length, depth, top = t.length, t.depth, t.water_level + t.wall_height
+        edges = {"x1": ("tank.length", length), "z0": ("tank.depth", depth)}
+        domain = Extent("the particle layer", (0.0, length), (-depth, top),
+                        {**edges, "z1": ("tank.wall_height", t.wall_height)})
+        bounds = {}
+        if t.bottom == "matching":
+            nx = int(round(length / s.dp))
+            bounds["matching"] = Extent(
+                "the matching row", (0.0, length), (-depth, -depth),
+                {**edges, "z1": ("tank.depth", depth)},
+                points=tuple((np.arange(nx) + 0.5) * s.dp))
+        inside = [Extent("the gauge", (x, x), (-math.inf, math.inf),
+                         {"x0": (f"gauges[{i}]", x), "x1": (f"gauges[{i}]", x)})
+                  for i, x in enumerate(s.gauges)]
+        inside += [Extent("the probe", (x, x), (z, z),
+                          {"x0": (f"probes[{i}][0]", x), "x1": (f"probes[{i}][0]", x),
+                           "z0": (f"probes[{i}][1]", z), "z1": (f"probes[{i}][1]", z)})
+                   for i, (x, z) in enumerate(s.probes)]
+        w = s.wavemaker
+        if w.kind == "plunger":
+            # its bottom sweeps draft -/+ amplitude below the still water; a particle layer
+            # must stay between it and the layer's bottom, or the lattice loses the fluid
+            # under it at the start and the box runs into the bottom (or the matching row)
+            bottom = t.water_level - w.plunger_draft
+            inside.append(Extent(
+                "the plunger's bottom at its lowest (draft + amplitude)",
+                (0.0, w.plunger_width), (bottom - w.amplitude, bottom + w.amplitude),
+                {"x1": ("wavemaker.plunger_width", w.plunger_width),
+                 "z0": ("wavemaker.plunger_draft", w.plunger_draft)}, clearance=s.dp))
+        return Geometry(s.dp, domain, bounds, tuple(inside))
+
+    @classmethod
+    def estimate(cls, settings: Settings) -> Estimate:
+        """Particles of the initial lattice (counted on its two axes, not built) times
+        :attr:`BYTES_PER_PARTICLE`."""
+        s, t, dp = settings, settings.tank, settings.dp
+        x1 = t.length if t.water_x1 < 0 else t.water_x1
+        _, n = tank_counts(dp, t.length, -t.depth, t.water_level + t.wall_height,
+                           (t.water_x0, x1), t.water_level, layers=4, bottom=t.bottom,
+                           boxes=cls._plunger_box(s))
+        if s.body.enabled:   # its wall and dummy layers, less the fluid it displaces
+            v = B.placed_vertices(s.body)
+            area = abs(P.signed_area(v))
+            perimeter = float(np.hypot(*np.diff(np.vstack([v, v[:1]]), axis=0).T).sum())
+            sub = P.clip_below(v, t.water_level)
+            wet = abs(P.signed_area(sub)) if len(sub) >= 3 else 0.0
+            w = s.body.layers * dp   # the ring of layers, corners as a rectangle's
+            n += int(round((min(area, perimeter * w - 4 * w * w) - wet) / dp ** 2))
+        return Estimate(n, "particles", n * cls.BYTES_PER_PARTICLE)
 
     # ------------------------------------------------------------------ set-up
     def initialize(self, t0: float) -> None:

@@ -8,7 +8,7 @@ import pytest
 
 import cosim
 from cosim.registry import get_solver_class, solver_entry_points
-from cosim.solver import Solver
+from cosim.solver import Estimate, Geometry, Solver
 
 NAMES = sorted(solver_entry_points())
 
@@ -29,6 +29,21 @@ def test_plugin_implements_the_contract_with_the_same_signatures(name):
         base = inspect.signature(getattr(Solver, meth))
         mine = inspect.signature(getattr(cls, meth))
         assert list(mine.parameters) == list(base.parameters), (name, meth)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_plugin_describes_itself_before_a_run_with_the_contracts_class_methods(name):
+    # geometry and estimate (cosim check) work from the settings alone: class methods with
+    # the contract's signatures, returning the contract's types or None
+    cls = get_solver_class(name)
+    for meth, kind in (("geometry", Geometry), ("estimate", Estimate)):
+        assert isinstance(inspect.getattr_static(cls, meth), classmethod), (name, meth)
+        base = inspect.signature(getattr(Solver, meth))
+        mine = inspect.signature(getattr(cls, meth))
+        assert list(mine.parameters) == list(base.parameters), (name, meth)
+        if name != "ode":   # ode keeps the defaults (nothing to cross-check, size negligible)
+            assert isinstance(getattr(cls, meth)(cls.Settings()), kind), (name, meth)
+    assert Solver.geometry(None) is None and Solver.estimate(None) is None
 
 
 @pytest.mark.parametrize("name", NAMES)
