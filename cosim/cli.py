@@ -114,19 +114,37 @@ def _error(msg: str) -> None:
 
 
 def _check(args: argparse.Namespace) -> int:
+    """Validate the case, cross-check its solvers (cosim.checks) and print its size; every
+    error on its own line, exit status 2. Nothing is built."""
     from .case import load_case
+    from .checks import check_case
     from .errors import SettingsError
 
     try:
         case = load_case(args.case)
+        report = check_case(case)
     except SettingsError as exc:
         _error(str(exc))
         return EXIT_USAGE
+    for message in report.errors:
+        _error(message)
+    if report.errors:
+        return EXIT_USAGE
+    for message in report.warnings:
+        print(f"cosim: warning: {message}", file=sys.stderr)
     n = case.case.n_steps
     print(f"{args.case}: OK — {len(case.solvers)} solver(s) "
           f"({', '.join(f'{k}: {e.type}' for k, e in case.solvers.items())}), "
           f"{len(case.exchanges)} exchange(s), scheme {case.coupling.scheme}, {n} steps of "
           f"{case.case.dt:g} s to t = {case.case.t_end:g} s")
+    if report.processes > 1:
+        print(f"ranks: needs {report.processes} processes (mpirun -n {report.processes} cosim "
+              "run ...); cosim run without mpirun runs every solver in one process and ignores "
+              "the ranks")
+    print(f"size: {report.size_line()}")
+    if not report.fits:
+        print(f"cosim: warning: {report.memory_message()}; cosim run stops before it starts",
+              file=sys.stderr)
     return EXIT_OK
 
 
@@ -136,6 +154,7 @@ def _run(args: argparse.Namespace) -> int:
     ranks = mpi_world_size()
     _pin_threads(args.threads, ranks)
     from .case import load_case
+    from .checks import preflight
     from .coupling import LOCAL
     from .errors import CosimError, RankLost, SettingsError, SolverDiverged, Stopped
     from .run import Runner
@@ -148,6 +167,9 @@ def _run(args: argparse.Namespace) -> int:
     rank = transport.rank
     try:
         case = load_case(args.case)
+        # -- cosim.checks: a physically wrong case, or one too big for the memory, stops here
+        preflight(case)
+        # --
         bar = None if args.quiet or rank != 0 else _progress_bar(case.case.n_steps)
         runner = Runner(case, args.output, restart=args.restart, transport=transport,
                         progress=bar.update if bar else None)

@@ -1,0 +1,268 @@
+"""Cross-checks of a case's solvers before a run, and its size (``cosim check``, ``cosim run``).
+
+Each solver describes itself from its settings alone (:meth:`cosim.solver.Solver.geometry`,
+:meth:`cosim.solver.Solver.estimate`); nothing is built, so the checks take a fraction of a
+second whatever the resolution. What makes a run physically wrong is an error:
+
+- the two boundaries an exchange joins are one line: their ends and heights (an MPS matching
+  row's z = -tank.depth, a BEM's z = -matching_depth) agree to a twentieth of the finer
+  solver's resolution (particle spacing or shortest element);
+- an exchange without an ``interpolate`` transfer hands over the source's points as they are:
+  both sides have the same number of points at the same x; an ``interpolate`` with
+  ``outside = "error"`` has the target's points inside the source's range;
+- a ``restore`` term about ``z`` has its ``level`` on the source's line;
+- gauges, probes, wavemakers and bodies lie in their solver's domain (a wavemaker's bottom
+  with the clearance its solver asks, e.g. a particle layer above the MPS layer's bottom);
+- the ranks given are numbered without gaps (a gap leaves processes with no solver).
+
+A run without ``mpirun`` puts every solver in one process and ignores the ranks; the check
+says how many processes ``mpirun -n`` needs. The memory estimate is the solvers' estimates plus
+:data:`BASE_BYTES`; :func:`preflight` (``cosim run``) refuses a case whose estimate exceeds the
+memory available.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from .errors import SettingsError
+from .solver import Estimate, Extent, Geometry
+
+if TYPE_CHECKING:
+    from .case import Case
+
+AGREE = 0.05
+"""Positions that must agree may differ by this fraction of the finer solver's resolution."""
+
+BASE_BYTES = 2.0e8
+"""Memory of a run before its solvers hold anything (Python, numpy, scipy, the compiled
+kernels): the intercept of the MPS's peak RSS against its particle count."""
+
+_EDGES = {"x0": ("x", "left end"), "x1": ("x", "right end"), "z0": ("z", "bottom"),
+          "z1": ("z", "top")}
+
+
+@dataclass
+class Report:
+    """What :func:`check_case` found.
+
+    ``errors`` and ``warnings`` are one line each (the case file first); ``processes`` is the
+    number of MPI processes the ranks ask for (1: no rank given); ``sizes`` the solvers'
+    estimates (None where a solver gives none); ``available`` the memory available, B (None
+    where unknown).
+    """
+
+    source: str
+    errors: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    processes: int = 1
+    sizes: dict[str, tuple[str, Estimate | None]] = field(default_factory=dict)
+    available: float | None = None
+
+    @property
+    def total_bytes(self) -> float:
+        return BASE_BYTES + sum(e.bytes for _, e in self.sizes.values() if e is not None)
+
+    @property
+    def fits(self) -> bool:
+        return self.available is None or self.total_bytes <= self.available
+
+    def _solver_sizes(self) -> str:
+        return "; ".join(
+            f"{name} ({kind}): " + ("size unknown" if est is None
+                                    else f"{est.count:,} {est.unit}, ~{gigabytes(est.bytes)} GB")
+            for name, (kind, est) in self.sizes.items())
+
+    def size_line(self) -> str:
+        """e.g. ``upper (mps): 2,974 particles, ~0.0092 GB; lower (bem): 536 elements, ~0.016
+        GB; total ~0.23 GB of 24 GB available`` (the total with :data:`BASE_BYTES`)."""
+        avail = ("" if self.available is None
+                 else f" of {gigabytes(self.available)} GB available")
+        return f"{self._solver_sizes()}; total ~{gigabytes(self.total_bytes)} GB{avail}"
+
+    def memory_message(self) -> str:
+        avail = "?" if self.available is None else gigabytes(self.available)
+        return (f"the run needs ~{gigabytes(self.total_bytes)} GB ({self._solver_sizes()}), "
+                f"more than the {avail} GB of memory available (MemAvailable): coarsen the "
+                "particle spacing or the mesh")
+
+
+def gigabytes(b: float) -> str:
+    """Bytes as GB with two significant figures (a whole number from 10 GB)."""
+    g = b / 1e9
+    return f"{g:.0f}" if g >= 10 else f"{g:.2g}"
+
+
+def memory_available(meminfo: str | Path = "/proc/meminfo") -> float | None:
+    """``MemAvailable`` of ``/proc/meminfo``, B; None where there is no such file or line."""
+    try:
+        text = Path(meminfo).read_text()
+    except OSError:
+        return None
+    for line in text.splitlines():
+        name, _, value = line.partition(":")
+        if name == "MemAvailable":
+            number, *unit = value.split()
+            return float(number) * (1024.0 if unit == ["kB"] else 1.0)
+    return None
+
+
+def check_case(case: Case, meminfo: str | Path = "/proc/meminfo") -> Report:
+    """Cross-check the solvers of a loaded case and estimate its size (nothing is built)."""
+    report = Report(case.source, available=memory_available(meminfo))
+    geoms: dict[str, Geometry | None] = {}
+    for name, entry in case.solvers.items():
+        geoms[name] = entry.cls.geometry(entry.settings)
+        report.sizes[name] = (entry.type, entry.cls.estimate(entry.settings))
+    for name, g in geoms.items():
+        if g is not None:
+            _inside(report, name, g)
+    _exchanges(report, case, geoms)
+    _ranks(report, case)
+    return report
+
+
+def preflight(case: Case) -> None:
+    """Stop a run before it builds anything: the first error of :func:`check_case`, or an
+    estimate larger than the memory available, as a SettingsError naming the case file."""
+    report = check_case(case)
+    if report.errors:
+        raise SettingsError(report.errors[0].removeprefix(f"{case.source}: "),
+                            source=case.source)
+    if not report.fits:
+        raise SettingsError(report.memory_message(), source=case.source)
+
+
+# --- the checks ----------------------------------------------------------------------------
+def _edge(e: Extent, edge: str) -> float:
+    axis, _ = _EDGES[edge]
+    lo, hi = e.x if axis == "x" else e.z
+    return lo if edge.endswith("0") else hi
+
+
+def _name(solver: str, e: Extent, edge: str) -> str:
+    """``solvers.upper.tank.depth 0.15 m`` where a key places the edge, else e.g. ``the
+    matching row's left end x = 0 m``."""
+    if edge in e.keys:
+        key, value = e.keys[edge]
+        return f"solvers.{solver}.{key} {value:g} m"
+    axis, word = _EDGES[edge]
+    return f"{e.what}'s {word} {axis} = {_edge(e, edge):g} m (solver {solver})"
+
+
+def _inside(report: Report, solver: str, g: Geometry) -> None:
+    d = g.domain
+    tol = 1e-9 * max([1.0, *(abs(v) for v in (*d.x, *d.z) if math.isfinite(v))])
+    for item in g.inside:
+        for edge in ("x0", "x1", "z0", "z1"):
+            v, axis = _edge(item, edge), edge[0]
+            lo, hi = _edge(d, f"{axis}0"), _edge(d, f"{axis}1")
+            floor = lo + (item.clearance if axis == "z" else 0.0)
+            if not math.isfinite(v) or floor - tol <= v <= hi + tol:
+                continue
+            if axis == "z" and item.clearance and lo - tol <= v < floor - tol:
+                where = (f"less than {item.clearance:g} m above {d.what}'s bottom z = {lo:g} m"
+                         f" ({_bounds(solver, d, 'z').split(', ')[0]})")
+            else:
+                where = (f"outside {d.what} {axis} in [{lo:g}, {hi:g}] m "
+                         f"({_bounds(solver, d, axis)})")
+            report.errors.append(f"{report.source}: {_name(solver, item, edge)} puts "
+                                 f"{item.what} at {axis} = {v:g} m, {where}")
+            break
+
+
+def _bounds(solver: str, d: Extent, axis: str) -> str:
+    keys = [d.keys[e] for e in (f"{axis}0", f"{axis}1") if e in d.keys]
+    return ", ".join(f"solvers.{solver}.{k} {v:g} m" for k, v in keys) or f"solver {solver}"
+
+
+def _exchanges(report: Report, case: Case, geoms: dict[str, Geometry | None]) -> None:
+    seen: set[frozenset] = set()
+    for i, ex in enumerate(case.exchanges):
+        (sa, ba), (sb, bb) = ex.source.split("."), ex.target.split(".")
+        ga, gb = geoms.get(sa), geoms.get(sb)
+        if ga is None or gb is None or ba not in ga.boundaries or bb not in gb.boundaries:
+            continue
+        ea, eb = ga.boundaries[ba], gb.boundaries[bb]
+        tol = AGREE * min(ga.resolution, gb.resolution)
+        pair = frozenset((ex.source, ex.target))
+        if pair not in seen:   # the line is the same both ways: report it once
+            seen.add(pair)
+            named: set[tuple[str, str]] = set()
+            for edge in ("x0", "x1", "z0", "z1"):
+                va, vb = _edge(ea, edge), _edge(eb, edge)
+                a, b = _name(sa, ea, edge), _name(sb, eb, edge)
+                if abs(va - vb) <= tol or (a, b) in named:
+                    continue
+                named.add((a, b))
+                axis = _EDGES[edge][0]
+                report.errors.append(
+                    f"{report.source}: {a} and {b} must agree (the exchange {ex.source} -> "
+                    f"{ex.target} joins {ea.what} and {eb.what}: {axis} = {va:g} and "
+                    f"{vb:g} m)")
+        _transfers(report, i, ex, (sa, ea, tol), (sb, eb))
+
+
+def _transfers(report: Report, i: int, ex, source, target) -> None:
+    sa, ea, tol = source
+    sb, eb = target
+    kinds = [t.get("type") for t in ex.transfers]
+    where = f"exchange[{i}] ({ex.source} -> {ex.target})"
+    if "interpolate" not in kinds and ea.points and eb.points:
+        na, nb = len(ea.points), len(eb.points)
+        if na != nb:
+            report.errors.append(
+                f"{report.source}: {where} has no interpolate transfer, so it hands the {na} "
+                f"points of {ex.source} to the {nb} points of {ex.target}: add "
+                '{ type = "interpolate", along = "x" } or make the counts agree')
+        else:
+            gap = max(abs(a - b) for a, b in zip(ea.points, eb.points, strict=True))
+            if gap > tol:
+                report.errors.append(
+                    f"{report.source}: {where} has no interpolate transfer, but the points "
+                    f"of {ex.source} and {ex.target} are up to {gap:.3g} m apart in x: add "
+                    '{ type = "interpolate", along = "x" } or place the points alike')
+    for j, t in enumerate(ex.transfers):
+        key = f"exchange[{i}].transfers[{j}]"
+        if (t.get("type") == "interpolate" and t.get("outside") == "error" and ea.points
+                and eb.points and t.get("along", "x") == "x"):
+            margin = float(t.get("tolerance", 1e-9))
+            if min(eb.points) < min(ea.points) - margin or \
+                    max(eb.points) > max(ea.points) + margin:
+                report.errors.append(
+                    f"{report.source}: {key}: outside = 'error', but {ex.target} spans x in "
+                    f"[{min(eb.points):g}, {max(eb.points):g}] m and {ex.source} only "
+                    f"[{min(ea.points):g}, {max(ea.points):g}] m: the first exchange would "
+                    "fail (raise the transfer's tolerance, or outside = 'constant')")
+        if t.get("type") == "restore" and t.get("by", "z") == "z" and ea.z[0] == ea.z[1]:
+            level = float(t.get("level", math.nan))
+            if not abs(level - ea.z[0]) <= tol:
+                report.errors.append(
+                    f"{report.source}: {key}.level {level:g} m and {_name(sa, ea, 'z0')} "
+                    f"must agree (the restoring term acts about {ea.what} z = {ea.z[0]:g} m)")
+
+
+def _ranks(report: Report, case: Case) -> None:
+    given = {n: e.rank for n, e in case.solvers.items() if e.rank is not None}
+    if not given:
+        return
+    size = max(given.values()) + 1
+    report.processes = size
+    if size == 1:
+        return
+    from .coupling import Transport
+
+    probe = Transport()
+    probe.size = size
+    placed = case.build(probe).ranks   # the coupling's own placement of the unplaced solvers
+    idle = sorted(set(range(size)) - set(placed.values()))
+    if idle:
+        top = max(given, key=given.get)
+        used = ", ".join(str(r) for r in sorted(set(placed.values())))
+        report.errors.append(
+            f"{report.source}: solvers.{top}.rank = {given[top]} asks for {size} processes, "
+            f"but rank(s) {', '.join(str(r) for r in idle)} would have no solver (ranks in "
+            f"use: {used}); number the ranks from 0 without gaps")
