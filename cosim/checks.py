@@ -181,6 +181,7 @@ def _bounds(solver: str, d: Extent, axis: str) -> str:
 
 def _exchanges(report: Report, case: Case, geoms: dict[str, Geometry | None]) -> None:
     seen: set[frozenset] = set()
+    warned: set[frozenset] = set()
     for i, ex in enumerate(case.exchanges):
         (sa, ba), (sb, bb) = ex.source.split("."), ex.target.split(".")
         ga, gb = geoms.get(sa), geoms.get(sb)
@@ -204,6 +205,9 @@ def _exchanges(report: Report, case: Case, geoms: dict[str, Geometry | None]) ->
                     f"{ex.target} joins {ea.what} and {eb.what}: {axis} = {va:g} and "
                     f"{vb:g} m)")
         _transfers(report, i, ex, (sa, ea, tol), (sb, eb))
+        if pair not in warned and len(ea.points) > 1 and len(eb.points) > 1:
+            warned.add(pair)
+            _spacings(report, ex, ea, eb)
 
 
 def _transfers(report: Report, i: int, ex, source, target) -> None:
@@ -225,24 +229,43 @@ def _transfers(report: Report, i: int, ex, source, target) -> None:
                     f"{report.source}: {where} has no interpolate transfer, but the points "
                     f"of {ex.source} and {ex.target} are up to {gap:.3g} m apart in x: add "
                     '{ type = "interpolate", along = "x" } or place the points alike')
-    for j, t in enumerate(ex.transfers):
+    from .transfer import make_transfer
+
+    for j, table in enumerate(ex.transfers):
         key = f"exchange[{i}].transfers[{j}]"
-        if (t.get("type") == "interpolate" and t.get("outside") == "error" and ea.points
-                and eb.points and t.get("along", "x") == "x"):
-            margin = float(t.get("tolerance", 1e-9))
-            if min(eb.points) < min(ea.points) - margin or \
-                    max(eb.points) > max(ea.points) + margin:
+        t = make_transfer(dict(table), key).settings   # validated when the case was loaded
+        kind = table.get("type")
+        if (kind == "interpolate" and t.outside == "error" and t.along == "x" and ea.points
+                and eb.points):
+            if min(eb.points) < min(ea.points) - t.tolerance or \
+                    max(eb.points) > max(ea.points) + t.tolerance:
                 report.errors.append(
                     f"{report.source}: {key}: outside = 'error', but {ex.target} spans x in "
                     f"[{min(eb.points):g}, {max(eb.points):g}] m and {ex.source} only "
                     f"[{min(ea.points):g}, {max(ea.points):g}] m: the first exchange would "
                     "fail (raise the transfer's tolerance, or outside = 'constant')")
-        if t.get("type") == "restore" and t.get("by", "z") == "z" and ea.z[0] == ea.z[1]:
-            level = float(t.get("level", math.nan))
-            if not abs(level - ea.z[0]) <= tol:
+        if kind == "restore" and t.by == "z" and ea.z[0] == ea.z[1]:
+            if not abs(t.level - ea.z[0]) <= tol:
                 report.errors.append(
-                    f"{report.source}: {key}.level {level:g} m and {_name(sa, ea, 'z0')} "
+                    f"{report.source}: {key}.level {t.level:g} m and {_name(sa, ea, 'z0')} "
                     f"must agree (the restoring term acts about {ea.what} z = {ea.z[0]:g} m)")
+
+
+COARSER = 2.0
+"""A warning when one side of an exchange spaces its points this many times wider."""
+
+
+def _spacings(report: Report, ex, ea: Extent, eb: Extent) -> None:
+    # Only a warning: a coarser side may be intended (a BEM at a few particle spacings costs
+    # far less), but what it hands back is then resolved at its own spacing, not the other's
+    ha, hb = ((max(e.points) - min(e.points)) / (len(e.points) - 1) for e in (ea, eb))
+    if max(ha, hb) > COARSER * min(ha, hb):
+        (wide, h_wide), (fine, h_fine) = sorted(
+            ((ex.source, ha), (ex.target, hb)), key=lambda p: -p[1])
+        report.warnings.append(
+            f"{report.source}: {wide} spaces its points {h_wide:.3g} m apart, "
+            f"{h_wide / h_fine:.1f} times {fine}'s {h_fine:.3g} m (the exchange {ex.source} "
+            f"-> {ex.target}): what it hands over is resolved at {h_wide:.3g} m")
 
 
 def _ranks(report: Report, case: Case) -> None:

@@ -108,6 +108,21 @@ def test_no_interpolation_needs_the_same_points_on_both_sides(tmp_path):
     assert len(graded) == 1 and "are up to 0.21 m apart in x" in graded[0], graded
 
 
+def test_a_much_coarser_side_of_an_exchange_is_a_warning(tmp_path):
+    path = tmp_path / "case.toml"
+    path.write_text(edit(DEMO_MPS, "spacing = 0.02", "spacing = 0.1"), encoding="utf-8")
+    report = check_case(load_case(path))
+    assert report.errors == []
+    assert report.warnings == [
+        f"{path}: lower.matching spaces its points 0.1 m apart, 5.0 times upper.matching's "
+        "0.02 m (the exchange upper.matching -> lower.matching): what it hands over is "
+        "resolved at 0.1 m"]
+    r = run_cosim("check", str(path))
+    assert r.returncode == 0 and "cosim: warning: " + report.warnings[0] in r.stderr, r.stderr
+    path.write_text(edit(DEMO_MPS, "spacing = 0.02", "spacing = 0.03"), encoding="utf-8")
+    assert check_case(load_case(path)).warnings == []   # 1.5 times: no warning
+
+
 @pytest.mark.parametrize("off, bad", [(0.9, False), (1.1, True)])
 def test_matching_depths_agree_to_a_fraction_of_the_resolution(off, bad, tmp_path):
     # tolerance: AGREE times the finer resolution, the 20 mm particle spacing here (the BEM's
