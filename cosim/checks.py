@@ -49,18 +49,21 @@ _EDGES = {"x0": ("x", "left end"), "x1": ("x", "right end"), "z0": ("z", "bottom
 class Report:
     """What :func:`check_case` found.
 
-    ``errors`` and ``warnings`` are one line each (the case file first); ``processes`` is the
-    number of MPI processes the ranks ask for (1: no rank given); ``sizes`` the solvers'
-    estimates (None where a solver gives none); ``available`` the memory available, B (None
-    where unknown).
+    ``errors`` are SettingsErrors naming the case file (one line each), ``warnings`` lines
+    that start with it; ``processes`` is the number of MPI processes the ranks ask for (1: no
+    rank given); ``sizes`` the solvers' estimates (None where a solver gives none);
+    ``available`` the memory available, B (None where unknown).
     """
 
     source: str
-    errors: list[str] = field(default_factory=list)
+    errors: list[SettingsError] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     processes: int = 1
     sizes: dict[str, tuple[str, Estimate | None]] = field(default_factory=dict)
     available: float | None = None
+
+    def error(self, message: str) -> None:
+        self.errors.append(SettingsError(message, source=self.source))
 
     @property
     def total_bytes(self) -> float:
@@ -130,8 +133,7 @@ def preflight(case: Case) -> None:
     estimate larger than the memory available, as a SettingsError naming the case file."""
     report = check_case(case)
     if report.errors:
-        raise SettingsError(report.errors[0].removeprefix(f"{case.source}: "),
-                            source=case.source)
+        raise report.errors[0]
     if not report.fits:
         raise SettingsError(report.memory_message(), source=case.source)
 
@@ -164,13 +166,13 @@ def _inside(report: Report, solver: str, g: Geometry) -> None:
             if not math.isfinite(v) or floor - tol <= v <= hi + tol:
                 continue
             if axis == "z" and item.clearance and lo - tol <= v < floor - tol:
-                where = (f"less than {item.clearance:g} m above {d.what}'s bottom z = {lo:g} m"
-                         f" ({_bounds(solver, d, 'z').split(', ')[0]})")
+                where = (f"less than {item.clearance:g} m above {d.what}'s bottom z = {lo:g} m "
+                         f"({_name(solver, d, 'z0')})")
             else:
                 where = (f"outside {d.what} {axis} in [{lo:g}, {hi:g}] m "
                          f"({_bounds(solver, d, axis)})")
-            report.errors.append(f"{report.source}: {_name(solver, item, edge)} puts "
-                                 f"{item.what} at {axis} = {v:g} m, {where}")
+            report.error(f"{_name(solver, item, edge)} puts {item.what} at {axis} = {v:g} m, "
+                         f"{where}")
             break
 
 
@@ -181,7 +183,6 @@ def _bounds(solver: str, d: Extent, axis: str) -> str:
 
 def _exchanges(report: Report, case: Case, geoms: dict[str, Geometry | None]) -> None:
     seen: set[frozenset] = set()
-    warned: set[frozenset] = set()
     for i, ex in enumerate(case.exchanges):
         (sa, ba), (sb, bb) = ex.source.split("."), ex.target.split(".")
         ga, gb = geoms.get(sa), geoms.get(sb)
@@ -200,14 +201,12 @@ def _exchanges(report: Report, case: Case, geoms: dict[str, Geometry | None]) ->
                     continue
                 named.add((a, b))
                 axis = _EDGES[edge][0]
-                report.errors.append(
-                    f"{report.source}: {a} and {b} must agree (the exchange {ex.source} -> "
-                    f"{ex.target} joins {ea.what} and {eb.what}: {axis} = {va:g} and "
-                    f"{vb:g} m)")
+                report.error(
+                    f"{a} and {b} must agree (the exchange {ex.source} -> {ex.target} joins "
+                    f"{ea.what} and {eb.what}: {axis} = {va:g} and {vb:g} m)")
+            if len(ea.points) > 1 and len(eb.points) > 1:
+                _spacings(report, ex, ea, eb)
         _transfers(report, i, ex, (sa, ea, tol), (sb, eb))
-        if pair not in warned and len(ea.points) > 1 and len(eb.points) > 1:
-            warned.add(pair)
-            _spacings(report, ex, ea, eb)
 
 
 def _transfers(report: Report, i: int, ex, source, target) -> None:
@@ -218,16 +217,16 @@ def _transfers(report: Report, i: int, ex, source, target) -> None:
     if "interpolate" not in kinds and ea.points and eb.points:
         na, nb = len(ea.points), len(eb.points)
         if na != nb:
-            report.errors.append(
-                f"{report.source}: {where} has no interpolate transfer, so it hands the {na} "
-                f"points of {ex.source} to the {nb} points of {ex.target}: add "
+            report.error(
+                f"{where} has no interpolate transfer, so it hands the {na} points of "
+                f"{ex.source} to the {nb} points of {ex.target}: add "
                 '{ type = "interpolate", along = "x" } or make the counts agree')
         else:
             gap = max(abs(a - b) for a, b in zip(ea.points, eb.points, strict=True))
             if gap > tol:
-                report.errors.append(
-                    f"{report.source}: {where} has no interpolate transfer, but the points "
-                    f"of {ex.source} and {ex.target} are up to {gap:.3g} m apart in x: add "
+                report.error(
+                    f"{where} has no interpolate transfer, but the points of {ex.source} and "
+                    f"{ex.target} are up to {gap:.3g} m apart in x: add "
                     '{ type = "interpolate", along = "x" } or place the points alike')
     from .transfer import make_transfer
 
@@ -239,16 +238,16 @@ def _transfers(report: Report, i: int, ex, source, target) -> None:
                 and eb.points):
             if min(eb.points) < min(ea.points) - t.tolerance or \
                     max(eb.points) > max(ea.points) + t.tolerance:
-                report.errors.append(
-                    f"{report.source}: {key}: outside = 'error', but {ex.target} spans x in "
-                    f"[{min(eb.points):g}, {max(eb.points):g}] m and {ex.source} only "
+                report.error(
+                    f"{key}: outside = 'error', but {ex.target} spans x in [{min(eb.points):g}, "
+                    f"{max(eb.points):g}] m and {ex.source} only "
                     f"[{min(ea.points):g}, {max(ea.points):g}] m: the first exchange would "
                     "fail (raise the transfer's tolerance, or outside = 'constant')")
         if kind == "restore" and t.by == "z" and ea.z[0] == ea.z[1]:
             if not abs(t.level - ea.z[0]) <= tol:
-                report.errors.append(
-                    f"{report.source}: {key}.level {t.level:g} m and {_name(sa, ea, 'z0')} "
-                    f"must agree (the restoring term acts about {ea.what} z = {ea.z[0]:g} m)")
+                report.error(
+                    f"{key}.level {t.level:g} m and {_name(sa, ea, 'z0')} must agree (the "
+                    f"restoring term acts about {ea.what} z = {ea.z[0]:g} m)")
 
 
 COARSER = 2.0
@@ -285,7 +284,7 @@ def _ranks(report: Report, case: Case) -> None:
     if idle:
         top = max(given, key=given.get)
         used = ", ".join(str(r) for r in sorted(set(placed.values())))
-        report.errors.append(
-            f"{report.source}: solvers.{top}.rank = {given[top]} asks for {size} processes, "
+        report.error(
+            f"solvers.{top}.rank = {given[top]} asks for {size} processes, "
             f"but rank(s) {', '.join(str(r) for r in idle)} would have no solver (ranks in "
             f"use: {used}); number the ranks from 0 without gaps")

@@ -126,8 +126,8 @@ def _check(args: argparse.Namespace) -> int:
     except SettingsError as exc:
         _error(str(exc))
         return EXIT_USAGE
-    for message in report.errors:
-        _error(message)
+    for exc in report.errors:
+        _error(str(exc))
     if report.errors:
         return EXIT_USAGE
     for message in report.warnings:

@@ -30,7 +30,7 @@ def edit(text: str, old: str, new: str) -> str:
 def errors_of(text: str, tmp_path: Path) -> list[str]:
     path = tmp_path / "case.toml"
     path.write_text(text, encoding="utf-8")
-    return check_case(load_case(path)).errors
+    return [str(e) for e in check_case(load_case(path)).errors]
 
 
 @pytest.mark.parametrize("path", CASES, ids=lambda p: str(p.relative_to(ROOT / "cases")))
@@ -137,7 +137,7 @@ def test_ranks_say_how_many_processes_and_a_serial_run_ignores_them(tmp_path):
     path = tmp_path / "case.toml"
     path.write_text(ode_case(), encoding="utf-8")   # solver b on rank 1
     report = check_case(load_case(path))
-    assert report.errors == [] and report.processes == 2
+    assert not report.errors and report.processes == 2
     r = run_cosim("check", str(path))
     assert r.returncode == 0, r.stderr
     assert "ranks: needs 2 processes (mpirun -n 2 cosim run ...)" in r.stdout
