@@ -1,8 +1,8 @@
 """Cross-checks of a case's solvers before a run, and its size (``cosim check``, ``cosim run``).
 
 Each solver describes itself from its settings alone (:meth:`cosim.solver.Solver.geometry`,
-:meth:`cosim.solver.Solver.estimate`); nothing is built, so the checks take a fraction of a
-second whatever the resolution. What makes a run physically wrong is an error:
+:meth:`cosim.solver.Solver.estimate`); nothing is built, so the checks cost little at any
+resolution. What makes a run physically wrong is an error:
 
 - the two boundaries an exchange joins are one line: their ends and heights (an MPS matching
   row's z = -tank.depth, a BEM's z = -matching_depth) agree to a twentieth of the finer
@@ -11,9 +11,13 @@ second whatever the resolution. What makes a run physically wrong is an error:
   both sides have the same number of points at the same x; an ``interpolate`` with
   ``outside = "error"`` has the target's points inside the source's range;
 - a ``restore`` term about ``z`` has its ``level`` on the source's line;
-- gauges, probes, wavemakers and bodies lie in their solver's domain (a wavemaker's bottom
-  with the clearance its solver asks, e.g. a particle layer above the MPS layer's bottom);
+- gauges, probes and wavemakers lie in their solver's domain (a wavemaker's bottom with the
+  clearance its solver asks, e.g. a particle layer above the MPS layer's bottom; an MPS body
+  is checked against its tank by the MPS settings themselves);
 - the ranks given are numbered without gaps (a gap leaves processes with no solver).
+
+One side of an exchange spacing its points more than :data:`COARSER` times as wide as the
+other is a warning (it may be intended).
 
 A run without ``mpirun`` puts every solver in one process and ignores the ranks; the check
 says how many processes ``mpirun -n`` needs. The memory estimate is the solvers' estimates plus
@@ -32,7 +36,7 @@ from .errors import SettingsError
 from .solver import Estimate, Extent, Geometry
 
 if TYPE_CHECKING:
-    from .case import Case
+    from .case import Case, ExchangeSettings
 
 AGREE = 0.05
 """Positions that must agree may differ by this fraction of the finer solver's resolution."""
@@ -206,12 +210,13 @@ def _exchanges(report: Report, case: Case, geoms: dict[str, Geometry | None]) ->
                     f"{ea.what} and {eb.what}: {axis} = {va:g} and {vb:g} m)")
             if len(ea.points) > 1 and len(eb.points) > 1:
                 _spacings(report, ex, ea, eb)
-        _transfers(report, i, ex, (sa, ea, tol), (sb, eb))
+        _transfers(report, i, ex, sa, ea, eb, tol)
 
 
-def _transfers(report: Report, i: int, ex, source, target) -> None:
-    sa, ea, tol = source
-    sb, eb = target
+def _transfers(report: Report, i: int, ex: ExchangeSettings, solver: str, ea: Extent,
+               eb: Extent, tol: float) -> None:
+    """Exchange ``i`` from ``ea`` (of ``solver``) to ``eb``: the same points without
+    interpolation, interpolation that may not extrapolate, restoring terms about ea's line."""
     kinds = [t.get("type") for t in ex.transfers]
     where = f"exchange[{i}] ({ex.source} -> {ex.target})"
     if "interpolate" not in kinds and ea.points and eb.points:
@@ -246,7 +251,7 @@ def _transfers(report: Report, i: int, ex, source, target) -> None:
         if kind == "restore" and t.by == "z" and ea.z[0] == ea.z[1]:
             if not abs(t.level - ea.z[0]) <= tol:
                 report.error(
-                    f"{key}.level {t.level:g} m and {_name(sa, ea, 'z0')} must agree (the "
+                    f"{key}.level {t.level:g} m and {_name(solver, ea, 'z0')} must agree (the "
                     f"restoring term acts about {ea.what} z = {ea.z[0]:g} m)")
 
 
@@ -254,7 +259,7 @@ COARSER = 2.0
 """A warning when one side of an exchange spaces its points this many times wider."""
 
 
-def _spacings(report: Report, ex, ea: Extent, eb: Extent) -> None:
+def _spacings(report: Report, ex: ExchangeSettings, ea: Extent, eb: Extent) -> None:
     # Only a warning: a coarser side may be intended (a BEM at a few particle spacings costs
     # far less), but what it hands back is then resolved at its own spacing, not the other's
     ha, hb = ((max(e.points) - min(e.points)) / (len(e.points) - 1) for e in (ea, eb))
