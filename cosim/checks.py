@@ -20,9 +20,9 @@ One side of an exchange spacing its points more than :data:`COARSER` times as wi
 other is a warning (it may be intended).
 
 A run without ``mpirun`` puts every solver in one process and ignores the ranks; the check
-says how many processes ``mpirun -n`` needs. The memory estimate is the solvers' estimates plus
-:data:`BASE_BYTES`; :func:`preflight` (``cosim run``) refuses a case whose estimate exceeds the
-memory available.
+says how many processes ``mpirun -n`` needs. The memory estimate is the solvers' estimates, the
+exchanges' lowpass matrices and :data:`BASE_BYTES`; :func:`preflight` (``cosim run``) refuses a
+case whose estimate exceeds the memory available.
 """
 
 from __future__ import annotations
@@ -128,6 +128,11 @@ def check_case(case: Case, meminfo: str | Path = "/proc/meminfo") -> Report:
         if g is not None:
             _inside(report, name, g)
     _exchanges(report, case, geoms)
+    filters = _lowpass_matrices(case, geoms)
+    if filters:
+        report.sizes["exchanges"] = ("lowpass", Estimate(
+            len(filters), "matrix" if len(filters) == 1 else "matrices",
+            sum(8.0 * n * n for n in filters.values())))
     _ranks(report, case)
     return report
 
@@ -253,6 +258,29 @@ def _transfers(report: Report, i: int, ex: ExchangeSettings, solver: str, ea: Ex
                 report.error(
                     f"{key}.level {t.level:g} m and {_name(solver, ea, 'z0')} must agree (the "
                     f"restoring term acts about {ea.what} z = {ea.z[0]:g} m)")
+
+
+def _lowpass_matrices(case: Case, geoms: dict[str, Geometry | None]) -> dict[tuple, int]:
+    """The dense (n, n) matrices the exchanges' lowpass transfers build and keep (one per
+    point set, cutoff and stop: cosim.transfer caches them), by key -> n. A lowpass filters
+    the source's points, or the target's after an interpolate."""
+    from .transfer import make_transfer
+
+    out: dict[tuple, int] = {}
+    for i, ex in enumerate(case.exchanges):
+        side = ex.source
+        for j, table in enumerate(ex.transfers):
+            kind = table.get("type")
+            if kind == "interpolate":
+                side = ex.target
+            elif kind == "lowpass":
+                t = make_transfer(dict(table), f"exchange[{i}].transfers[{j}]").settings
+                solver, boundary = side.split(".")
+                g = geoms.get(solver)
+                e = g.boundaries.get(boundary) if g is not None else None
+                if e is not None and len(e.points) >= 3:
+                    out[(side, t.along, t.cutoff, t.stop)] = len(e.points)
+    return out
 
 
 COARSER = 2.0

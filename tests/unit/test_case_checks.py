@@ -148,7 +148,8 @@ def test_check_prints_the_counts_and_the_memory(tmp_path):
     r = run_cosim("check", str(ROOT / "cases/wave_channel/demo_mps.toml"))
     assert r.returncode == 0, r.stderr
     assert "size: upper (mps): 2,974 particles, ~0.0092 GB; lower (bem): 536 elements, " \
-        "~0.016 GB; total ~0.23 GB" in r.stdout, r.stdout
+        "~0.016 GB; exchanges (lowpass): 1 matrix, ~0.0005 GB; total ~0.23 GB" in r.stdout, \
+        r.stdout
 
 
 def test_check_reports_a_wrong_case_with_exit_2(tmp_path):
@@ -181,13 +182,15 @@ def test_the_estimate_counts_a_fine_case_without_building_it(tmp_path):
 
 
 def test_a_run_too_big_for_the_memory_stops_before_it_builds_anything(tmp_path):
-    path = tmp_path / "huge.toml"   # dp = 20 um: 1.9 billion particles, ~5,800 GB
+    path = tmp_path / "huge.toml"   # dp = 20 um: 1.8 billion particles, ~6,000 GB
     path.write_text(HUGE, encoding="utf-8")
     r = run_cosim("run", str(path), cwd=tmp_path, timeout=60)
     assert r.returncode == 2, r.stdout + r.stderr
     assert "Traceback" not in r.stderr and "MemoryError" not in r.stderr
-    assert f"{path}: the run needs ~5" in r.stderr, r.stderr
-    assert "particles, ~5" in r.stderr and "GB of memory available (MemAvailable)" in r.stderr
+    assert f"{path}: the run needs ~6162 GB (upper (mps): 1,826,311,976 particles, ~5662 GB; " \
+        "lower (bem): 536 elements, ~0.016 GB; exchanges (lowpass): 1 matrix, ~500 GB), more " \
+        "than the " in r.stderr, r.stderr
+    assert "GB of memory available (MemAvailable)" in r.stderr
     assert not list(tmp_path.glob("*.h5"))
 
 
@@ -285,6 +288,20 @@ def test_mps_matching_row_points_are_the_row_it_builds():
     pts = solver.get_interface("matching").points
     np.testing.assert_allclose(row.points, pts[:, 0], rtol=0, atol=1e-12)
     assert row.z == (pts[0, 1], pts[0, 1])
+
+
+def test_lowpass_matrices_are_those_the_coupling_builds():
+    from cosim.transfer import _lowpass_matrix
+
+    for name in ("wave_channel/demo_mps.toml", "wave_channel/case_b_coarse.toml"):
+        case = load_case(ROOT / "cases" / name)
+        est = check_case(case).sizes["exchanges"][1]
+        _lowpass_matrix.cache_clear()
+        case.build().initialize(0.0)   # runs every exchange once
+        assert _lowpass_matrix.cache_info().currsize == est.count == 1, name
+        upper = case.solvers["upper"]
+        n = len(upper.cls.geometry(upper.settings).boundaries["matching"].points)
+        assert est.bytes == 8.0 * n * n   # one (n, n) float64 matrix on the matching row
 
 
 def test_total_includes_the_base():
