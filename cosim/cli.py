@@ -87,6 +87,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     c = sub.add_parser("check", help="validate a case file without running it")
     c.add_argument("case", help="case file (.toml)")
+    _add_overrides(c)
     sub.add_parser("info", help="installed solver plugins, transfer operators and versions")
     pl = sub.add_parser("plot", help="plot time series and snapshots of a run file to PNG")
     pl.add_argument("output", help="run file (.h5)")
@@ -139,7 +140,7 @@ def _check(args: argparse.Namespace) -> int:
     from .errors import SettingsError
 
     try:
-        case = load_case(args.case)
+        case = load_case(args.case, _overrides(args))
         report = check_case(case)
     except SettingsError as exc:
         _error(str(exc))
@@ -185,9 +186,7 @@ def _run(args: argparse.Namespace) -> int:
     rank = transport.rank
     try:
         case = load_case(args.case, _overrides(args))
-        # -- cosim.checks: a physically wrong case, or one too big for the memory, stops here
-        preflight(case)
-        # --
+        preflight(case)  # a physically wrong case, or one too big for the memory, stops here
         bar = None if args.quiet or rank != 0 else _progress_bar(case.case.n_steps)
         runner = Runner(case, args.output, restart=args.restart, transport=transport,
                         progress=bar.update if bar else None, overwrite=args.overwrite)
