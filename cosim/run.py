@@ -141,6 +141,10 @@ class Runner:
             self._check_run_file_of_checkpoint()
             return
         if overwrite:
+            # checkpoints of the run replaced would look like this run's: gone with it
+            for p in (ck, case.lastgood_path(out)):
+                if p and p.is_file():
+                    p.unlink()
             return
         existing = [p for p in [out, *sides] if p.exists()]
         if existing:
@@ -244,7 +248,7 @@ class Runner:
                         self.transport.announce_divergence(_status_of(exc))
                     if good is not None:
                         c.restore_state(good)
-                        self._keep_last_good(step, toml, ck_path)
+                        self._keep_last_good(step, toml)
                     raise
                 c.time = t1
                 if self.writer is not None:
@@ -319,7 +323,7 @@ class Runner:
                 states={str(r): s for r, s in enumerate(states)},
             )
 
-    def _keep_last_good(self, step: int, toml: str, ck_path: Path) -> None:
+    def _keep_last_good(self, step: int, toml: str) -> None:
         """After a failed step, on every rank (each has undone the step): record the last good
         state and checkpoint it, then wait until every rank has got here, so that no rank ends
         the run before the writer has written it."""
@@ -328,10 +332,7 @@ class Runner:
             try:
                 if t != self._last_record:  # not already recorded at the last output time
                     self._record(t)
-                self._checkpoint(
-                    ck_path.with_name(ck_path.name.replace(".ckpt", ".lastgood.ckpt")), t, step,
-                    toml,
-                )
+                self._checkpoint(self.case.lastgood_path(self.output), t, step, toml)
                 self.transport.barrier()
             except CosimError:
                 pass  # a rank is gone: the run file up to the last flush is what we keep

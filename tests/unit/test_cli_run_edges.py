@@ -15,6 +15,7 @@ import pytest
 from cosim.case import load_case
 from cosim.config import build_settings
 from cosim.errors import SettingsError
+from cosim.io import read_checkpoint
 from cosim.io.hdf5 import read_status
 from cosim.plot import plot_run
 from cosim.run import Runner
@@ -53,6 +54,19 @@ def test_o_refuses_an_existing_file_unless_overwrite(case, tmp_path):
     r = run_cosim("run", str(case), "-o", str(out), "-q", "--overwrite")
     assert r.returncode == 0, r.stderr
     assert read_status(out) == "finished"
+
+
+def test_overwrite_removes_the_replaced_runs_checkpoints(case, tmp_path):
+    """A stale .lastgood checkpoint beside a new run would pass for that run's."""
+    out = tmp_path / "run.h5"
+    stale = [tmp_path / "run.ckpt.h5", tmp_path / "run.lastgood.ckpt.h5"]
+    for p in [out, *stale]:
+        p.write_text("an earlier run")
+    r = run_cosim("run", str(case), "-o", str(out), "-q", "--overwrite")
+    assert r.returncode == 0, r.stderr
+    assert read_status(out) == "finished"
+    assert not stale[1].exists()
+    assert read_checkpoint(stale[0])["step"] == 40  # this run's, at t = 0.4 s
 
 
 def test_the_default_output_of_the_case_is_protected_too(case, tmp_path):
