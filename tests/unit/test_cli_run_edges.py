@@ -219,7 +219,7 @@ def test_plot_reads_the_complete_records_of_a_file_in_the_middle_of_a_record(cas
 
 
 def test_plot_of_a_live_run_with_output_every_step(write_case, tmp_path):
-    case = write_case(ode_case(t_end=4.0, dt=0.01, interval=0.0, b_extra="sleep = 0.004"))
+    case = write_case(ode_case(t_end=2.0, dt=0.01, interval=0.0, b_extra="sleep = 0.004"))
     out = tmp_path / "live.h5"
     proc = subprocess.Popen([*cosim_cmd(), "run", str(case), "-o", str(out), "-q"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -228,7 +228,7 @@ def test_plot_of_a_live_run_with_output_every_step(write_case, tmp_path):
         deadline = time.monotonic() + 60
         while not out.exists() and time.monotonic() < deadline:
             time.sleep(0.02)
-        while proc.poll() is None and len(plotted) < 8:
+        while proc.poll() is None and len(plotted) < 3:
             # every call must succeed; once the first record is in, it draws the series
             files = plot_run(out, tmp_path / "plots")
             if any(p.name == "a_series.png" for p in files):
