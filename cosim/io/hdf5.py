@@ -92,8 +92,45 @@ def _append_rows(ds: h5py.Dataset, rows: np.ndarray) -> None:
     ds[n:] = rows
 
 
-class RunWriter:
-    """Writes records into the run file; one instance, on the writing rank.
+Info = Mapping[str, Mapping[str, tuple[str, str]]]
+"""Units and one-line descriptions of a run file's datasets: group path (``"<solver>/series"``,
+``"<solver>/snapshots"``, ``"coupling/<exchange>"``) -> dataset name -> (units, description)."""
+
+UNKNOWN = ("unknown", "")
+"""(units, description) of a dataset no solver declares."""
+
+_FRAMEWORK: dict[str, tuple[str, str]] = {
+    "time": ("s", "simulated time of each record"),
+    "offset": ("1", "first row of each snapshot: snapshot k is rows offset[k]:offset[k+1]"),
+}
+_STEPS: dict[str, tuple[str, str]] = {
+    "time": ("s", "time at the end of each coupling step"),
+    "iterations": ("1", "coupling iterations of the step (1 for an explicit scheme)"),
+    "residual": ("mixed", "RMS change of the fed-back interface data in the step's last "
+                 "iteration, in those data's units (0 for an explicit scheme)"),
+}
+_META: dict[str, tuple[str, str]] = {
+    "case_toml": ("", "the fully resolved case file (TOML text, defaults included)"),
+    "status": ("", "running, finished, killed, or why the run stopped (text)"),
+}
+
+
+def describe(ds: h5py.Dataset, info: tuple[str, str]) -> None:
+    """Set a dataset's ``units`` and ``description`` attributes."""
+    ds.attrs["units"], ds.attrs["description"] = info
+
+
+def _info_of(info: Info, group: str, name: str) -> tuple[str, str]:
+    if name == "points":
+        where = "snapshot point" if group.endswith("/snapshots") else "interface point"
+        return ("m", f"{where} positions (x, z)")
+    declared = info.get(group, {}).get(name)
+    return declared or _FRAMEWORK.get(name, UNKNOWN)
+
+
+class RunFileWriter:
+    """Writes records into the run file, in the process that holds it (see
+    :class:`cosim.io.writer.RunWriter` for the writer a run uses).
 
     Parameters
     ----------
@@ -104,24 +141,32 @@ class RunWriter:
     resume : dataset lengths returned by :meth:`counts` at a checkpoint: the file is cut back
         to them and continued (restart equivalence).
     xdmf : rewrite the ParaView sidecar after every record.
+    info : units and descriptions of the datasets (:data:`Info`); a dataset it does not name
+        gets ``units = "unknown"`` and an empty description.
     """
 
     def __init__(self, path: str | Path, case_toml: str, ranks: Mapping[str, int],
                  start_time: str, resume: Mapping[str, int] | None = None,
-                 xdmf: bool = True) -> None:
+                 xdmf: bool = True, info: Info | None = None) -> None:
         self.path = Path(path)
         self.xdmf = xdmf
+        self.info: Info = dict(info or {})
         self._steps: list[tuple[float, int, float]] = []
         if resume is None:
-            with open_run_file(self.path, "w") as f:
+            # built under another name and renamed: a kill here leaves no half-made file
+            tmp = self.path.with_name(self.path.name + ".create.tmp")
+            with open_run_file(tmp, "w") as f:
                 meta = f.create_group("meta")
                 meta.attrs["program"] = "cosim"
                 meta.attrs["version"] = __version__
                 meta.attrs["start_time"] = start_time
                 meta.attrs["ranks"] = json.dumps(dict(ranks))
-                meta.create_dataset("case_toml", data=case_toml)
+                describe(meta.create_dataset("case_toml", data=case_toml), _META["case_toml"])
                 # a fixed-size dataset: attributes cannot be rewritten safely under SWMR
-                meta.create_dataset("status", data=np.bytes_("running".ljust(_STATUS_LEN)))
+                status = meta.create_dataset("status",
+                                             data=np.bytes_("running".ljust(_STATUS_LEN)))
+                describe(status, _META["status"])
+            os.replace(tmp, self.path)
             self._started = False
         else:
             if not self.path.exists():
@@ -141,11 +186,15 @@ class RunWriter:
         with open_run_file(tmp, "r+") as f:
             for kind, path, values in groups:
                 (_prepare_snapshot if kind == "snapshot" else _prepare_series)(f, path, values)
+                g = f[path]
+                for name in g:
+                    if "units" not in g[name].attrs:
+                        describe(g[name], _info_of(self.info, path, name))
             steps = f.require_group("coupling").require_group("steps")
             for key, dtype in (("time", float), ("iterations", np.int32), ("residual", float)):
                 if key not in steps:
-                    steps.create_dataset(key, shape=(0,), maxshape=(None,), dtype=dtype,
-                                         chunks=(1024,))
+                    describe(steps.create_dataset(key, shape=(0,), maxshape=(None,), dtype=dtype,
+                                                  chunks=(1024,)), _STEPS[key])
         os.replace(tmp, self.path)
 
     # -- bookkeeping for checkpoints ----------------------------------------------------------
@@ -163,11 +212,14 @@ class RunWriter:
 
     # -- records ------------------------------------------------------------------------------
     def record(self, t: float, solvers: Mapping[str, Mapping[str, Any]],
-               coupling: Mapping[str, Mapping[str, Any]]) -> None:
+               coupling: Mapping[str, Mapping[str, Any]], replay: bool = False) -> None:
         """Append one output record at time t (and the step reports since the last one).
 
         solvers : name -> {"snapshot": {...}, "series": {...}} (either may be empty).
         coupling : exchange label -> {"points": (n,2), "fields": {...}, "diagnostics": {...}}.
+        replay : the record may be in the file already, in part (it was being written by a
+            writer that was killed, and the file was repaired since): a group whose last time
+            is t already, and step reports up to the file's last one, are left out.
 
         A field or probe that appears only in a later record gets a dataset then, holding NaN
         for the earlier records; one that is missing from a record gets NaN there.
@@ -188,6 +240,12 @@ class RunWriter:
                 for k, v in rec.get(part, {}).items():
                     values[k] = np.asarray(v, dtype=float)
             groups.append(("series", f"coupling/{label.replace('/', '|')}", values))
+        if replay and self.path.exists():
+            with open_run_file(self.path, "r") as f:
+                groups = [g for g in groups
+                          if not (f"{g[1]}/time" in f and f[f"{g[1]}/time"].shape[0]
+                                  and f[f"{g[1]}/time"][-1] >= t)]
+            self._drop_written_steps()
         f = self._open() if self._started else None
         if f is not None and not all(_has_structure(f, kind, path, values)
                                      for kind, path, values in groups):
@@ -211,12 +269,24 @@ class RunWriter:
         """Per-step coupling report, written with the next record."""
         self._steps.append((t, iterations, residual))
 
-    def flush_steps(self) -> None:
+    def flush_steps(self, replay: bool = False) -> None:
         """Write the step reports kept since the last record now (before a checkpoint that
-        is not at a record)."""
+        is not at a record). replay: as in :meth:`record`."""
+        if replay:
+            self._drop_written_steps()
         if self._steps and self._started:
             with self._open() as f:
                 self._append_steps(f)
+
+    def _drop_written_steps(self) -> None:
+        """Leave out the step reports the file holds already (up to its last one)."""
+        if not self._steps or not self.path.exists():
+            return
+        with open_run_file(self.path, "r") as f:
+            done = f["coupling/steps/time"] if "coupling/steps/time" in f else None
+            if done is not None and done.shape[0]:
+                last = float(done[-1])
+                self._steps = [s for s in self._steps if s[0] > last]
 
     def _append_steps(self, f: h5py.File) -> None:
         if self._steps:

@@ -82,10 +82,18 @@ def test_restart_continues_a_killed_run_to_the_same_result(write_case, tmp_path)
     time.sleep(0.2)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    assert read_status(part) == "running"
+    assert wait_for_status(part) == "killed"   # set by the writer process the kill left
     r = run_cosim("run", str(case), "-o", str(part), "--restart", str(ckpt), "-q")
     assert r.returncode == 0, r.stderr
     assert_same_run_files(full, part)
+
+
+def wait_for_status(path, timeout=20.0):
+    """The run file's status once it is no longer "running" (or "running" after timeout s)."""
+    deadline = time.monotonic() + timeout
+    while (status := read_status(path)) == "running" and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return status
 
 
 def _records(path):
@@ -122,7 +130,7 @@ def test_killed_run_leaves_a_readable_file_with_every_flushed_snapshot(write_cas
         m = min(n, len(times))
         np.testing.assert_array_equal(f["b/series/x"][:m],
                                       np.array([s["x"] for _, s in snaps])[:m])
-    assert read_status(out) == "running"
+    assert wait_for_status(out) == "killed"
 
 
 def test_run_killed_between_records_leaves_a_clean_file_any_tool_opens(write_case, tmp_path):
@@ -132,9 +140,9 @@ def test_run_killed_between_records_leaves_a_clean_file_any_tool_opens(write_cas
     time.sleep(0.15)  # the solver sleeps 0.4 s per step: the kill falls between records
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
+    assert wait_for_status(out) == "killed"
     with h5py.File(out, "r") as f:  # plain open, as ParaView or h5dump would
         assert f["b/snapshots/time"].shape[0] >= 3
-        assert f["meta/status"][()].decode().strip() == "running"
 
 
 @pytest.mark.parametrize(("interval", "expected"), [(0.2, [0.0, 0.2, 0.4]),
@@ -197,7 +205,7 @@ _KILL_INSIDE_A_RECORD = """
 import os, signal, sys
 import numpy as np
 import cosim.io.hdf5 as h
-w = h.RunWriter(sys.argv[1], "", {{"a": 0}}, "now")
+w = h.RunFileWriter(sys.argv[1], "", {{"a": 0}}, "now")
 rec = lambda t, extra: w.record(t, {{"a": {{"series": {{"x": np.array([t]), **extra}}}}}}, {{}})
 for k in range({records}):
     rec(0.1 * k, {{}})
@@ -232,7 +240,7 @@ _KILL_IN_A_SNAPSHOT = """
 import os, signal, sys
 import numpy as np
 import cosim.io.hdf5 as h
-w = h.RunWriter(sys.argv[1], "", {"a": 0}, "now")
+w = h.RunFileWriter(sys.argv[1], "", {"a": 0}, "now")
 rec = lambda t: w.record(t, {"a": {"series": {"x": np.array([t])},
                                    "snapshot": {"points": np.zeros((3, 2)) + t,
                                                 "p": np.arange(3.0) + t}}}, {})

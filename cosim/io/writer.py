@@ -1,0 +1,250 @@
+"""The run's writer: a small child process that alone writes the run file.
+
+A kill of the run's process (SIGKILL from the out-of-memory killer, ``kill -9``, a crash) can
+come at any moment, also in the middle of a record. When the run's process writes the file
+itself, such a kill leaves the file flagged as open for writing, and plain HDF5 readers
+(ParaView, ``h5dump``, ``h5py.File(path, "r")``) refuse it until ``cosim repair``. So the
+writing rank hands every record to a child process over a socket and the child writes it
+(:class:`~cosim.io.hdf5.RunFileWriter`, file open only while a record is written). A message
+is written only once it is whole; when the run's process dies, the child sees the end of the
+socket, finishes the record it is writing (one cut short in transit is dropped), sets the
+status ``killed`` unless the run had set its own, and exits: the file is closed and clean for
+every reader, with every record the run handed over.
+
+The child runs in its own session and ignores SIGINT, SIGTERM and SIGHUP, so Ctrl-C, a
+terminal that closes, or ``kill`` of the run's process group reach only the run (which then
+stops at a step and writes its last record through the child, see :mod:`cosim.run`). What is
+left is a SIGKILL of the child itself (or of every process of a job, as a batch system's
+cgroup kill does). For that the child writes in HDF5's SWMR mode, as a run did before there was
+a child: the file stays readable by SWMR readers (every cosim command) up to the last complete
+record and ``cosim repair`` makes it clean. If the child dies while the run goes on, the run
+repairs the file, writes the record that was in flight again and continues writing in its own
+process.
+
+Cost. The run waits for the child only at the next record (one record in flight), at a
+checkpoint and at the end, so the child's write overlaps the next step. Measured on the ODE
+test case (two solvers, output every step, 3-point snapshots and series; 2-core machine),
+time per record in the run's process: 4.6 ms writing in-process, 0.25 ms handing to the child
+(whose write, ~4.6 ms, overlaps the step); a step shorter than the write waits for the child
+the difference. Starting the child costs ~0.2 s once per run.
+
+The other design weighed: a file layout that is consistent on disk at every moment without
+status flags (superblock v0 via libver 'earliest', metadata written only at close). It gives
+up SWMR (plain readers of a live file may then meet a half-written record, and every cosim
+reader opens files with SWMR) and its safety rests on the order in which HDF5 flushes its
+metadata cache at close, which HDF5 does not promise; a kill inside that flush can still leave
+an inconsistent file.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import weakref
+from collections.abc import Mapping
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any
+
+from .hdf5 import Info, RunFileWriter, repair_run_file
+
+KILLED = "killed"
+"""The status the child sets when the run's process ended without setting one."""
+
+
+class WriterLost(OSError):
+    """The writer child ended while the run still needed it."""
+
+
+class RunWriter:
+    """Writes the run file through a child process; one instance, on the writing rank.
+
+    Parameters are those of :class:`~cosim.io.hdf5.RunFileWriter` (the file is created, or
+    cut back to ``resume``, here before the child starts), and
+
+    process : write through a child process (default); False writes in this process.
+    """
+
+    def __init__(self, path: str | Path, case_toml: str, ranks: Mapping[str, int],
+                 start_time: str, resume: Mapping[str, int] | None = None,
+                 xdmf: bool = True, info: Info | None = None, process: bool = True) -> None:
+        self.path = Path(path)
+        self._local = RunFileWriter(path, case_toml, ranks, start_time, resume=resume,
+                                    xdmf=xdmf, info=info)
+        self._steps: list[tuple[float, int, float]] = []
+        self._in_flight: tuple[str, tuple[Any, ...]] | None = None
+        self._conn: Connection | None = None
+        self._proc: subprocess.Popen | None = None
+        if process:
+            self._start()
+
+    @property
+    def pid(self) -> int | None:
+        """The writer child's process id (None when writing in this process)."""
+        return self._proc.pid if self._proc is not None else None
+
+    def _start(self) -> None:
+        mine, theirs = socket.socketpair()
+        env = dict(os.environ)
+        # the child imports this copy of cosim, wherever the run's sys.path found it
+        root = str(Path(__file__).resolve().parents[2])
+        env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-c", "from cosim.io.writer import serve; serve()",
+                 str(theirs.fileno())],
+                pass_fds=(theirs.fileno(),), start_new_session=True, env=env,
+                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL)
+        finally:
+            theirs.close()
+        self._conn = Connection(os.dup(mine.fileno()))
+        mine.close()
+        self._conn.send(self._local)
+        weakref.finalize(self, _end, self._conn, self._proc)
+
+    # -- the writer's interface (as RunFileWriter's) -----------------------------------------
+    def record(self, t: float, solvers: Mapping[str, Mapping[str, Any]],
+               coupling: Mapping[str, Mapping[str, Any]]) -> None:
+        """Append one output record at time t (see :meth:`RunFileWriter.record`). Returns once
+        the child has the record; an error in writing it is raised by the next call."""
+        steps, self._steps = self._steps, []
+        self._call("record", (t, solvers, coupling, steps), wait=False)
+
+    def record_step(self, t: float, iterations: int, residual: float) -> None:
+        """Per-step coupling report, written with the next record."""
+        self._steps.append((t, iterations, residual))
+
+    def flush_steps(self) -> None:
+        """Write the step reports kept since the last record now."""
+        steps, self._steps = self._steps, []
+        self._call("flush_steps", (steps,))
+
+    def counts(self) -> dict[str, int]:
+        """Length of every growable dataset, by path (stored in checkpoints)."""
+        return self._call("counts", ())
+
+    def set_status(self, status: str) -> None:
+        """Final status in /meta/status; on disk when this returns."""
+        self._call("set_status", (status,))
+
+    def close(self) -> None:
+        """End the child (after everything handed to it is written)."""
+        if self._conn is not None:
+            self._call("close", ())
+            _end(self._conn, self._proc)
+            self._conn = None
+
+    # -- talking to the child -----------------------------------------------------------------
+    def _call(self, op: str, args: tuple[Any, ...], wait: bool = True) -> Any:
+        if self._conn is None:
+            return _apply(self._local, op, args, replay=False)
+        self._collect()
+        if self._conn is None:   # the child was lost with the message in flight
+            return _apply(self._local, op, args, replay=False)
+        try:
+            self._conn.send((op, args))
+        except OSError:
+            return self._lost(op, args)
+        self._in_flight = (op, args)
+        return self._collect() if wait else None
+
+    def _collect(self) -> Any:
+        """The reply to the message in flight (None if there is none)."""
+        if self._in_flight is None or self._conn is None:
+            return None
+        try:
+            kind, value = self._conn.recv()
+        except (EOFError, OSError):
+            op, args = self._in_flight
+            return self._lost(op, args)
+        self._in_flight = None
+        if kind == "error":
+            raise value
+        return value
+
+    def _lost(self, op: str, args: tuple[Any, ...]) -> Any:
+        """The child is gone (killed): make the file clean, write what it may not have written,
+        and go on writing in this process."""
+        assert self._conn is not None and self._proc is not None
+        code = _end(self._conn, self._proc)
+        self._conn, self._in_flight = None, None
+        import warnings
+
+        warnings.warn(f"the run file's writer process ended (exit status {code}); the run "
+                      f"writes {self.path} itself from now on", RuntimeWarning, stacklevel=3)
+        try:
+            repair_run_file(self.path)
+        except (OSError, ValueError) as exc:
+            raise WriterLost(f"the run file's writer process ended and {self.path} cannot be "
+                             f"repaired: {exc}") from None
+        return _apply(self._local, op, args, replay=True)
+
+
+def _apply(w: RunFileWriter, op: str, args: tuple[Any, ...], replay: bool) -> Any:
+    if op == "record":
+        t, solvers, coupling, steps = args
+        w._steps.extend(steps)
+        return w.record(t, solvers, coupling, replay=replay)
+    if op == "flush_steps":
+        w._steps.extend(args[0])
+        return w.flush_steps(replay=replay)
+    if op == "close":
+        return None
+    return getattr(w, op)(*args)
+
+
+def _end(conn: Connection, proc: subprocess.Popen | None) -> int | None:
+    try:
+        conn.close()
+    except OSError:
+        pass
+    if proc is None:
+        return None
+    try:
+        return proc.wait(timeout=60)
+    except subprocess.TimeoutExpired:
+        return None
+
+
+def serve() -> None:
+    """The child's main loop: apply each message to the writer received first; at the end of
+    the socket without a ``close``, set the status ``killed`` unless the run set its own."""
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, signal.SIG_IGN)
+    conn = Connection(int(sys.argv[1]))
+    try:
+        w: RunFileWriter = conn.recv()
+    except (EOFError, OSError):
+        os._exit(0)
+    status_set = closed = False
+    while not closed:
+        try:
+            op, args = conn.recv()
+        except Exception:   # the run's process is gone (a message cut short is dropped)
+            break
+        try:
+            reply: tuple[str, Any] = ("ok", _apply(w, op, args, replay=False))
+        except Exception as exc:
+            reply = ("error", exc)
+        status_set |= op == "set_status" and reply[0] == "ok"
+        closed = op == "close"
+        try:
+            conn.send(reply)
+        except Exception:
+            if reply[0] == "error":   # e.g. an exception that does not pickle
+                try:
+                    conn.send(("error", OSError(f"{type(reply[1]).__name__}: {reply[1]}")))
+                except OSError:
+                    break
+            else:
+                break
+    if not closed and not status_set:
+        try:
+            w.set_status(KILLED)
+        except Exception:
+            pass
+    os._exit(0)
