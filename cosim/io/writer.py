@@ -22,11 +22,13 @@ repairs the file, writes the record that was in flight again and continues writi
 process.
 
 Cost. The run waits for the child only at the next record (one record in flight), at a
-checkpoint and at the end, so the child's write overlaps the next step. Measured on the ODE
-test case (two solvers, output every step, 3-point snapshots and series; 2-core machine),
-time per record in the run's process: 4.6 ms writing in-process, 0.25 ms handing to the child
-(whose write, ~4.6 ms, overlaps the step); a step shorter than the write waits for the child
-the difference. Starting the child costs ~0.2 s once per run.
+checkpoint and at the end, so the child's write overlaps the next step. A record of the ODE
+test case (two solvers, output every step; ``benchmarks/run_file_records.py``, 2 cores shared
+with other work, load 4-6) costs the run's process 22-27 ms of CPU written in-process and
+0.4-0.5 ms handed to the child. With a step of 20 ms, a step and its record took 78-93 ms of
+wall time in-process and 52-65 ms through the child; with no step at all the run waits for
+the child's whole write (43-83 ms either way, as the load varied). Starting the child costs
+~0.2 s once per run.
 
 The other design weighed: a file layout that is consistent on disk at every moment without
 status flags (superblock v0 via libver 'earliest', metadata written only at close). It gives
