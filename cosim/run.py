@@ -16,7 +16,7 @@ from typing import Any
 from .case import Case, steps_per
 from .coupling import LOCAL, Coupling, Transport
 from .errors import CosimError, CouplingError, SettingsError, SolverDiverged, Stopped
-from .io import RunWriter, read_checkpoint, write_checkpoint
+from .io import RunWriter, read_checkpoint, run_file_info, write_checkpoint
 
 Progress = Callable[[int, int, float], None]
 """progress(steps done, steps in all, simulated time) — called after every step on rank 0."""
@@ -92,13 +92,13 @@ class Runner:
             step0 = ck["step"]
             if self.is_writer:
                 self.writer = RunWriter(self.output, toml, c.ranks, _now(), resume=ck["counts"],
-                                        xdmf=self.case.output.xdmf)
+                                        xdmf=self.case.output.xdmf, info=run_file_info(c))
         else:
             step0 = 0
             c.initialize(cs.t_start)
             if self.is_writer:
                 self.writer = RunWriter(self.output, toml, c.ranks, _now(),
-                                        xdmf=self.case.output.xdmf)
+                                        xdmf=self.case.output.xdmf, info=run_file_info(c))
             self._record(cs.t_start)
         status = "running"
         step = step0

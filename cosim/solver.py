@@ -103,6 +103,16 @@ class Solver(abc.ABC):
         Default: none."""
         return {}
 
+    def field_info(self) -> Mapping[str, tuple[str, str]]:
+        """Units and a one-line description of every name the solver outputs: its snapshot
+        fields, its series and the fields its boundaries provide and accept.
+
+        ``name -> (units, description)``; units in SI as text (``"m"``, ``"Pa"``,
+        ``"m^2/s"``, ``"rad"``, ``"1"`` for a dimensionless number or a flag). They become the
+        ``units`` and ``description`` attributes of the run file's datasets. Default: nothing
+        declared; the run file then records ``units = "unknown"`` and no description."""
+        return {}
+
     # --- helpers for subclasses ------------------------------------------------------------
     def _boundary(self, name: str) -> Boundary:
         bounds = self.boundaries()

@@ -35,8 +35,6 @@ from typing import Any
 import h5py
 import numpy as np
 
-from .. import __version__
-
 _STATUS_LEN = 1024
 
 
@@ -128,6 +126,30 @@ def _info_of(info: Info, group: str, name: str) -> tuple[str, str]:
     return declared or _FRAMEWORK.get(name, UNKNOWN)
 
 
+def run_file_info(coupling: Any) -> dict[str, dict[str, tuple[str, str]]]:
+    """The :data:`Info` of a coupling's run file, from its solvers' ``field_info``.
+
+    An exchange's fields take the units of the target solver's field of that name (else the
+    source's); a transfer's diagnostic ``<field>_mean`` / ``<field>_mean_removed`` those of
+    the field."""
+    out: dict[str, dict[str, tuple[str, str]]] = {}
+    for name, solver in coupling.solvers.items():
+        declared = dict(solver.field_info())
+        out[f"{name}/series"] = out[f"{name}/snapshots"] = declared
+    for ex in coupling.exchanges:
+        src = dict(coupling.solvers[ex.source[0]].field_info())
+        fields = {k: (units, f"{k} delivered to {'.'.join(ex.target)}: {desc}")
+                  for k, (units, desc) in {**src, **coupling.solvers[ex.target[0]].field_info()}
+                  .items()}
+        group = dict(fields)
+        for k, (units, _) in fields.items():
+            group[f"{k}_mean"] = (units, f"spatial mean of {k} on the interface")
+            group[f"{k}_mean_removed"] = (units, f"spatial mean of {k} taken off before "
+                                          "delivery (remove_mean)")
+        out[f"coupling/{ex.name.replace('/', '|')}"] = group
+    return out
+
+
 class RunFileWriter:
     """Writes records into the run file, in the process that holds it (see
     :class:`cosim.io.writer.RunWriter` for the writer a run uses).
@@ -153,6 +175,8 @@ class RunFileWriter:
         self.info: Info = dict(info or {})
         self._steps: list[tuple[float, int, float]] = []
         if resume is None:
+            from .. import __version__
+
             # built under another name and renamed: a kill here leaves no half-made file
             tmp = self.path.with_name(self.path.name + ".create.tmp")
             with open_run_file(tmp, "w") as f:

@@ -211,6 +211,17 @@ class BEMSolver(Solver):
         phi, q = self.boundary_solution()
         return {"points": self.mesh.nodes.copy(), "phi": phi, "dphi_dn": q}
 
+    def field_info(self):
+        return {"phi": ("m^2/s", "velocity potential"),
+                "dphi_dn": ("m/s", "normal derivative of the potential (outward normal)"),
+                "u_x": ("m/s", "horizontal velocity on the matching boundary"),
+                "u_z": ("m/s", "vertical velocity on the matching boundary"),
+                "u_n": ("m/s", "normal velocity on the matching boundary (outward)"),
+                "u_t": ("m/s", "tangential velocity on the matching boundary"),
+                "phi_mean": ("m^2/s", "mean of the potential on the matching boundary"),
+                "matching_flux": ("m^2/s", "volume flux per unit width through the matching "
+                                  "boundary, integral of u_z dx")}
+
     def series(self):
         n = len(self.top)
         uz = self._u[n:]

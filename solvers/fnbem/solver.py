@@ -380,6 +380,30 @@ class FNBEMSolver(Solver):
         return {"points": st.bnd.nodes.copy(), "phi": st.phi.copy(), "dphi_dn": st.q.copy(),
                 "free_surface": st.bnd.dirichlet.astype(float)}
 
+    def field_info(self) -> dict[str, tuple[str, str]]:
+        return {
+            "phi": ("m^2/s", "velocity potential on the boundary"),
+            "dphi_dn": ("m/s", "normal derivative of the potential on the boundary (outward)"),
+            "free_surface": ("1", "1 on a free-surface node, 0 elsewhere"),
+            "u_x": ("m/s", "horizontal velocity on the matching boundary"),
+            "u_z": ("m/s", "vertical velocity on the matching boundary"),
+            "volume": ("m^2", "fluid area (volume per unit width)"),
+            "volume_change": ("m^2", "fluid area minus the initial one"),
+            "energy_kinetic": ("J/m", "kinetic energy per unit width"),
+            "energy_potential": ("J/m", "potential energy per unit width, from the rest state"),
+            "energy": ("J/m", "kinetic plus potential energy per unit width"),
+            "wavemaker_displacement": ("m", "horizontal displacement of the wavemaker"),
+            "eta": ("m", "free-surface elevation at the gauges (output.gauges)"),
+            "wavemaker_force": ("N/m", "force (F_x, F_z) of the water on the wavemaker, per "
+                                "unit width"),
+            "wavemaker_power": ("W/m", "power the wavemaker puts into the water, per unit "
+                                "width"),
+            "line_phi": ("m^2/s", "potential on the line z = -output.line_depth at "
+                         "output.line_x"),
+            "line_u_x": ("m/s", "horizontal velocity on the sampling line"),
+            "line_u_z": ("m/s", "vertical velocity on the sampling line"),
+        }
+
     def series(self) -> dict[str, float | np.ndarray]:
         s = self.settings
         st = self._current()

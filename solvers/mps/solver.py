@@ -1163,6 +1163,42 @@ class MPSSolver(Solver):
             return float("nan")
         return float(self.p[near].mean())
 
+    def field_info(self):
+        return {
+            "p": ("Pa", "particle pressure (on the matching boundary: rho (q - g z) from the "
+                  "head q)"),
+            "u_x": ("m/s", "horizontal particle velocity"),
+            "u_z": ("m/s", "vertical particle velocity"),
+            "kind": ("1", "particle kind: 0 fluid, 1 wall, 2 dummy"),
+            "free_surface": ("1", "1 on a free-surface particle, 0 elsewhere"),
+            "body": ("1", "1 on a particle of the floating body, 0 elsewhere"),
+            "x": ("m", "x of the matching particles"),
+            "z": ("m", "z of the matching particles"),
+            "ke": ("m^2/s^2", "kinetic head |u|^2/2 of the fluid near each matching particle"),
+            "p_max": ("Pa", "largest fluid pressure"),
+            "n_fluid": ("1", "number of fluid particles"),
+            "volume": ("m^2", "fluid area, n_fluid dp^2 (volume per unit width)"),
+            "n_surface": ("1", "number of free-surface fluid particles"),
+            "kinetic_energy": ("J/m", "kinetic energy of the fluid per unit width"),
+            "sub_steps": ("1", "MPS sub-steps since the start"),
+            "eta": ("m", "free-surface elevation at the gauges (gauges), from the still-water "
+                    "level"),
+            "probe_p": ("Pa", "mean pressure near each probe (probes; probe_sample)"),
+            "cg_iterations": ("1", "iterations of the last pressure solve"),
+            "body_sway": ("m", "horizontal displacement of the body's centre of gravity"),
+            "body_heave": ("m", "vertical displacement of the body's centre of gravity"),
+            "body_roll": ("rad", "roll angle of the body (counter-clockwise)"),
+            "body_keel": ("m", "z of the body's lowest point"),
+            "body_force": ("N/m", "hydrodynamic force (F_x, F_z) on the body, per unit width"),
+            "body_moment": ("N", "hydrodynamic moment about the centre of gravity, per unit "
+                            "width (N m/m)"),
+            "body_fluid_inside": ("1", "fluid particles whose centre is inside the body"),
+            "body_fluid_depth": ("m", "deepest such centre below the body's boundary"),
+            "body_fluid_returned": ("1", "fluid particles put back out of the body since the "
+                                    "start (keep_out)"),
+            "body_fluid_return_depth": ("m", "deepest of those below the body's boundary"),
+        }
+
     def series(self):
         fl = self.kind == K.FLUID
         out: dict[str, float | np.ndarray] = {

@@ -122,3 +122,7 @@ class ODESolver(Solver):
 
     def series(self) -> dict[str, float | np.ndarray]:
         return {"x": self._x.copy(), "norm": float(np.linalg.norm(self._x))}
+
+    def field_info(self) -> dict[str, tuple[str, str]]:
+        return {"x": ("1", "the components of the state X this solver owns (dimensionless)"),
+                "norm": ("1", "Euclidean norm of the owned components of X")}
