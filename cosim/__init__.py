@@ -16,6 +16,7 @@ _os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", "4")
 
 from .errors import CosimError, CouplingError, RankLost, SettingsError, SolverDiverged, Stopped
 from .interface import Interface
+from .results import Run, Series, Snapshot, open_run
 from .solver import Boundary, Solver, State
 
 __version__ = "0.1.0"
@@ -26,10 +27,14 @@ __all__ = [
     "CouplingError",
     "Interface",
     "RankLost",
+    "Run",
+    "Series",
     "SettingsError",
+    "Snapshot",
     "Solver",
     "SolverDiverged",
     "State",
     "Stopped",
     "__version__",
+    "open_run",
 ]
