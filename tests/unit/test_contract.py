@@ -25,7 +25,7 @@ def test_plugin_implements_the_contract_with_the_same_signatures(name):
     assert dataclasses.is_dataclass(cls.Settings) and cls.Settings.__dataclass_params__.frozen
     for meth in ("initialize", "advance", "get_interface", "set_interface", "boundaries",
                  "save_state", "restore_state", "max_stable_dt", "finalize", "snapshot",
-                 "series"):
+                 "series", "field_info"):
         base = inspect.signature(getattr(Solver, meth))
         mine = inspect.signature(getattr(cls, meth))
         assert list(mine.parameters) == list(base.parameters), (name, meth)
