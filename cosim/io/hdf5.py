@@ -11,7 +11,13 @@ Layout (every time axis is a dataset ``time`` beside the data it indexes)::
     /coupling/steps/          time (S,), iterations (S,), residual (S,)      — every step
     /coupling/<exchange>/     time (T,), points (T, n, 2), <field> (T, n), <diagnostic> (T,)
 
-The file is open only while a record is written (open, append, close): between records, which
+Every dataset has the attributes ``units`` (SI as text; "unknown" where no solver declares
+the name, "" for the two text datasets in /meta) and ``description`` (one line), from the
+solvers' :meth:`~cosim.Solver.field_info` (see :func:`run_file_info`).
+
+A run writes the file through a child process (:mod:`cosim.io.writer`), so that a kill of the
+run's process leaves a closed, clean file; this module is what that child runs. The file is
+open only while a record is written (open, append, close): between records, which
 is nearly all of a run, it is a closed, clean HDF5 file that any tool opens, so a killed run
 keeps every record written before the kill. A record opens the file directly in SWMR-write mode
 (HDF5's single-writer/multiple-reader), so even a kill in the middle of a write leaves a file
