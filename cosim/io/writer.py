@@ -98,7 +98,9 @@ class RunWriter:
                 [sys.executable, "-c", "from cosim.io.writer import serve; serve()",
                  str(theirs.fileno())],
                 pass_fds=(theirs.fileno(),), start_new_session=True, env=env,
-                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL)
+                # none of the run's streams: a launcher (mpirun) or a caller that reads the
+                # run's output would otherwise see it end only when the child ends
+                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         finally:
             theirs.close()
         self._conn = Connection(os.dup(mine.fileno()))
