@@ -112,7 +112,8 @@ class RunWriter:
     def record(self, t: float, solvers: Mapping[str, Mapping[str, Any]],
                coupling: Mapping[str, Mapping[str, Any]]) -> None:
         """Append one output record at time t (see :meth:`RunFileWriter.record`). Returns once
-        the child has the record; an error in writing it is raised by the next call."""
+        the record is handed to the child; an error in writing it is raised by the next
+        call."""
         steps, self._steps = self._steps, []
         self._call("record", (t, solvers, coupling, steps), wait=False)
 
@@ -130,7 +131,13 @@ class RunWriter:
         return self._call("counts", ())
 
     def set_status(self, status: str) -> None:
-        """Final status in /meta/status; on disk when this returns."""
+        """Final status in /meta/status; on disk when this returns. If the last record
+        failed, the status says so and its error is raised."""
+        try:
+            self._collect()
+        except Exception as exc:
+            self._call("set_status", (f"failed: {type(exc).__name__}: {exc}",))
+            raise
         self._call("set_status", (status,))
 
     def close(self) -> None:

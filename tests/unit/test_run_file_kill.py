@@ -169,3 +169,15 @@ def test_a_record_that_cannot_be_written_raises_in_the_run(tmp_path, process):
         w.record(0.0, {"a": {"snapshot": {"points": np.zeros(3)}}}, {})
         w.counts()   # through the child, the error of a record comes with the next call
     w.close()
+
+
+def test_a_last_record_that_fails_is_named_in_the_status(tmp_path):
+    from cosim.io.writer import RunWriter
+
+    w = RunWriter(tmp_path / "run.h5", "", {"a": 0}, "now")
+    w.record(0.0, {"a": {"series": {"x": np.array([1.0])}}}, {})
+    w.record(0.1, {"a": {"snapshot": {"points": np.zeros(3)}}}, {})
+    with pytest.raises(ValueError, match=r"must have shape \(n, 2\)"):
+        w.set_status("finished")
+    w.close()
+    assert _status(tmp_path / "run.h5").startswith("failed: ValueError: snapshot points")
