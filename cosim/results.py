@@ -3,7 +3,8 @@ labelled arrays (values with their time axis, units and description).
 
 Reads a finished run, a killed one and one still being written alike: the file is opened in
 SWMR-read mode and every group is cut to its last whole record. Plain dataclasses around
-numpy arrays: nothing beyond h5py and numpy is needed. Snapshots are read when asked for, one
+numpy arrays: a time axis, units and a description are all the labels a series has, and
+xarray (with pandas) would be two more dependencies for them. Snapshots are read when asked for, one
 at a time, so a long particle run does not have to fit in memory.
 """
 

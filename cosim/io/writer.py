@@ -28,7 +28,7 @@ with other work, load 4-6) costs the run's process 22-27 ms of CPU written in-pr
 0.4-0.5 ms handed to the child. With a step of 20 ms, a step and its record took 78-93 ms of
 wall time in-process and 52-65 ms through the child; with no step at all the run waits for
 the child's whole write (43-83 ms either way, as the load varied). Starting the child costs
-~0.2 s once per run.
+0.3-0.4 s once per run (its imports; the first record waits for them).
 
 The other design weighed: a file layout that is consistent on disk at every moment without
 status flags (superblock v0 via libver 'earliest', metadata written only at close). It gives
