@@ -464,7 +464,14 @@ def _has_structure(f: h5py.File, kind: str, path: str,
     if path not in f:
         return False
     g = f[path]
-    return all(k in g for k in values if not (kind == "snapshot" and k == "points"))
+    if kind == "snapshot":   # fields of the points' length (checked in _prepare_snapshot)
+        pts = values["points"]
+        if pts.ndim != 2 or pts.shape[1] != 2:
+            return False
+        n = pts.shape[0]
+        return all(k in g and v.shape == (n,) for k, v in values.items() if k != "points")
+    # a value whose shape changed is refused by _prepare_series, before anything is written
+    return all(k in g and g[k].shape[1:] == v.shape for k, v in values.items())
 
 
 def _prepare_series(f: h5py.File, path: str, values: Mapping[str, np.ndarray]) -> None:

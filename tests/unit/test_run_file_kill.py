@@ -160,15 +160,33 @@ def _alive(pid):
         return fh.read().split(") ")[1][0] != "Z"
 
 
+BAD_RECORDS = {
+    "points": ({"snapshot": {"points": np.zeros(3)}}, r"must have shape \(n, 2\)"),
+    "field": ({"snapshot": {"points": np.zeros((3, 2)), "p": np.zeros(2)}},
+              r"field 'p' .* has shape \(2,\), expected \(3,\)"),
+    "series": ({"series": {"x": np.zeros(2)}}, r"'/a/series/x' changed its shape"),
+}
+
+
 @pytest.mark.parametrize("process", [True, False])
-def test_a_record_that_cannot_be_written_raises_in_the_run(tmp_path, process):
+@pytest.mark.parametrize("bad", sorted(BAD_RECORDS))
+def test_a_record_that_cannot_be_written_raises_and_leaves_the_file_whole(tmp_path, process,
+                                                                           bad):
     from cosim.io.writer import RunWriter
 
     w = RunWriter(tmp_path / "run.h5", "", {"a": 0}, "now", process=process)
-    with pytest.raises(ValueError, match=r"must have shape \(n, 2\)"):
-        w.record(0.0, {"a": {"snapshot": {"points": np.zeros(3)}}}, {})
+    w.record(0.0, {"a": {"series": {"x": np.zeros(1)},
+                         "snapshot": {"points": np.zeros((3, 2)), "p": np.zeros(3)}}}, {})
+    record, message = BAD_RECORDS[bad]
+    with pytest.raises(ValueError, match=message):
+        w.record(0.1, {"a": record}, {})
         w.counts()   # through the child, the error of a record comes with the next call
     w.close()
+    with h5py.File(tmp_path / "run.h5", "r") as f:
+        lengths = {k: f[f"a/{k}"].shape[0] for k in ("series/time", "series/x",
+                                                          "snapshots/time", "snapshots/p")}
+    assert lengths == {"series/time": 1, "series/x": 1, "snapshots/time": 1,
+                            "snapshots/p": 3}
 
 
 def test_a_last_record_that_fails_is_named_in_the_status(tmp_path):
