@@ -183,10 +183,9 @@ def test_a_record_that_cannot_be_written_raises_and_leaves_the_file_whole(tmp_pa
         w.counts()   # through the child, the error of a record comes with the next call
     w.close()
     with h5py.File(tmp_path / "run.h5", "r") as f:
-        lengths = {k: f[f"a/{k}"].shape[0] for k in ("series/time", "series/x",
-                                                          "snapshots/time", "snapshots/p")}
-    assert lengths == {"series/time": 1, "series/x": 1, "snapshots/time": 1,
-                            "snapshots/p": 3}
+        lengths = {k: f[f"a/{k}"].shape[0]
+                   for k in ("series/time", "series/x", "snapshots/time", "snapshots/p")}
+    assert lengths == {"series/time": 1, "series/x": 1, "snapshots/time": 1, "snapshots/p": 3}
 
 
 def test_a_last_record_that_fails_is_named_in_the_status(tmp_path):
