@@ -31,11 +31,14 @@ the child's whole write (43-83 ms either way, as the load varied). Starting the 
 0.3-0.4 s once per run (its imports; the first record waits for them).
 
 The other design weighed: a file layout that is consistent on disk at every moment without
-status flags (superblock v0 via libver 'earliest', metadata written only at close). It gives
-up SWMR (plain readers of a live file may then meet a half-written record, and every cosim
-reader opens files with SWMR) and its safety rests on the order in which HDF5 flushes its
-metadata cache at close, which HDF5 does not promise; a kill inside that flush can still leave
-an inconsistent file.
+status flags (superblock v0 via libver ('earliest', 'v108'), no SWMR, metadata written only
+when the file closes). With HDF5 2.0 it held up in an experiment: 150 SIGKILLs of a process
+appending records in a loop left no file that plain readers refused and none with a group of
+unequal lengths. But it rests on the order in which HDF5 flushes its metadata cache at close,
+which HDF5 does not promise (a kill inside that flush is what could break it), and it gives
+up SWMR, whose refresh is what lets a reader follow a live file consistently (``cosim plot``,
+``cosim.open_run``). The child makes a kill of the run harmless by construction and keeps
+SWMR; its cost is the extra process.
 """
 
 from __future__ import annotations
