@@ -23,7 +23,7 @@ from .errors import (
     SolverDiverged,
     Stopped,
 )
-from .io import RunWriter, read_checkpoint, write_checkpoint
+from .io import RunWriter, read_checkpoint, run_file_info, write_checkpoint
 
 Progress = Callable[[int, int, float], None]
 """progress(steps done, steps in all, simulated time) — called after every step on rank 0."""
@@ -222,7 +222,7 @@ class Runner:
             step0 = ck["step"]
             if self.is_writer:
                 self.writer = RunWriter(self.output, toml, c.ranks, _now(), resume=ck["counts"],
-                                        xdmf=self.case.output.xdmf)
+                                        xdmf=self.case.output.xdmf, info=run_file_info(c))
                 if self.case.overrides:
                     _record_overrides(self.output, self.case.overrides)
         else:
@@ -230,7 +230,7 @@ class Runner:
             c.initialize(cs.t_start)
             if self.is_writer:
                 self.writer = RunWriter(self.output, toml, c.ranks, _now(),
-                                        xdmf=self.case.output.xdmf)
+                                        xdmf=self.case.output.xdmf, info=run_file_info(c))
                 if self.case.overrides:
                     _record_overrides(self.output, self.case.overrides)
             self._record(cs.t_start)
