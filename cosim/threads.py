@@ -3,8 +3,9 @@ count.
 
 OpenBLAS splits an LU factorisation (``getrf``) or an SVD between its threads in a way that
 changes the last bits of the factors with the number of threads, and so does a thin matrix
-product (a few dozen inner terms) such as the low-pass filter's; matrix-vector products,
-triangular solves and dot products of vectors of a few thousand entries do not. The solvers and
+product (a few dozen inner terms) such as the low-pass filter's, or a triangular solve with
+many right-hand sides; matrix-vector products, triangular solves of one right-hand side and
+dot products of vectors of a few thousand entries do not. The solvers and
 transfers factorise rarely (the linear BEM once, the nonlinear BEM when its kept LU is renewed,
 the MPS multigrid hierarchy every few steps, the low-pass filter once per set of points), so
 they do it inside :func:`one_blas_thread` and keep the threads for everything else. One

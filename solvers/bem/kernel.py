@@ -369,7 +369,8 @@ class MixedBVP:
     def dirichlet_to_unknowns(self, columns) -> np.ndarray:
         """The dense (N, len(columns)) map from phi at the Dirichlet nodes ``columns`` (with zero
         Neumann data) to the unknown vector x (q at Dirichlet nodes, phi at Neumann nodes)."""
-        return scipy.linalg.lu_solve(self.lu, self.Rphi[:, columns], check_finite=False)
+        with one_blas_thread():  # many right-hand sides: a level-3 solve, thread-dependent
+            return scipy.linalg.lu_solve(self.lu, self.Rphi[:, columns], check_finite=False)
 
 
 def solve_mixed(G, H, dirichlet_mask, phi_known, q_known, *, nodes, elements,
