@@ -16,9 +16,7 @@ from pathlib import Path
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
 
-def _env_threads(keys: tuple[str, ...] = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS",
-                                         "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-                 ) -> int | None:
+def _env_threads(keys: tuple[str, ...]) -> int | None:
     """The first positive thread count among the environment variables ``keys``."""
     for key in keys:
         try:
@@ -30,36 +28,26 @@ def _env_threads(keys: tuple[str, ...] = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS"
     return None
 
 
-def _pin_threads(threads: int | None, ranks: int) -> int:
-    """Threads per rank for BLAS: given, or the cores shared out among the ranks; for numba:
-    given, or one.
+def _pin_threads(threads: int | None) -> int:
+    """Threads for numba: ``threads``, else NUMBA_NUM_THREADS, else one; for BLAS: one, unless
+    OPENBLAS_NUM_THREADS, OMP_NUM_THREADS or MKL_NUM_THREADS says otherwise. Returns BLAS's.
 
-    Must run before numba is imported (the solver plugins import it), so NUMBA_NUM_THREADS is
-    set in the environment; BLAS pools already loaded by numpy are limited with threadpoolctl.
-    Oversubscribed BLAS made a CG solve 15x slower on a 2-core machine. Without ``threads``
-    a thread count already in the environment (NUMBA_NUM_THREADS, then OMP/OPENBLAS/MKL) is
-    kept for the BLAS pools too (before 2026-12-16 they were set to cores / ranks regardless:
-    ``OPENBLAS_NUM_THREADS=1 cosim run`` ran OpenBLAS on 2 threads), a BLAS count in the
-    environment first: ``NUMBA_NUM_THREADS=2 OPENBLAS_NUM_THREADS=1 cosim run`` runs numba on 2
-    threads and BLAS on 1 (before 2026-12-18 the pools loaded by numpy were raised to 2).
+    BLAS stays on one thread because OpenBLAS on several threads changes the last bits of LU
+    factors, SVDs, and even of matrix-vector products of a thousand rows, with the thread
+    count: one process, ``--threads N`` and ``mpirun -n 2`` then give the same numbers to the
+    last bit. The solvers' BLAS work (dense BEM solves and products) is a small part of their
+    cost; their kernels are numba's, which adds in a fixed order on any thread count. Must run
+    before numba is imported (the solver plugins import it), so NUMBA_NUM_THREADS is set in
+    the environment; BLAS pools already loaded by numpy are limited with threadpoolctl.
     """
-    blas_env = _env_threads(("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"))
-    n = (threads or blas_env or _env_threads()
-         or max(1, (os.cpu_count() or 1) // max(ranks, 1)))
+    n = _env_threads(("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")) or 1
     for key in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        if threads or key not in os.environ:
-            os.environ[key] = str(n)
-    # numba's pool (the MPS pair kernels run in parallel): one thread unless asked for. With
-    # numba and BLAS both on 2 threads of a 2-core machine the pools wait for each other's
-    # cores (solvers/mps/README.md, "Limits").
+        os.environ.setdefault(key, str(n))
     if threads or "NUMBA_NUM_THREADS" not in os.environ:
         os.environ["NUMBA_NUM_THREADS"] = str(threads or 1)
-    try:
-        from threadpoolctl import threadpool_limits
+    from threadpoolctl import threadpool_limits
 
-        threadpool_limits(limits=n)
-    except ImportError:  # pragma: no cover - threadpoolctl is a dependency
-        pass
+    threadpool_limits(limits=n, user_api="blas")
     return n
 
 
@@ -82,8 +70,8 @@ def _parser() -> argparse.ArgumentParser:
                    "a new -o is an error")
     _add_overrides(r)
     r.add_argument("--threads", type=int, default=None,
-                   help="numba and BLAS threads per rank (default: BLAS cores / ranks, "
-                   "numba 1)")
+                   help="numba threads per rank (default 1); BLAS runs on one thread, so "
+                   "the results do not depend on N")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     c = sub.add_parser("check", help="validate a case file without running it")
     c.add_argument("case", help="case file (.toml)")
@@ -171,7 +159,7 @@ def _run(args: argparse.Namespace) -> int:
     from .parallel import mpi_world_size
 
     ranks = mpi_world_size()
-    _pin_threads(args.threads, ranks)
+    _pin_threads(args.threads)
     from .case import load_case
     from .checks import preflight
     from .coupling import LOCAL

@@ -223,16 +223,14 @@ class Runner:
             if self.is_writer:
                 self.writer = RunWriter(self.output, toml, c.ranks, _now(), resume=ck["counts"],
                                         xdmf=self.case.output.xdmf, info=run_file_info(c))
-                if self.case.overrides:
-                    _record_overrides(self.output, self.case.overrides)
+                _record_meta(self.output, self.case.overrides)
         else:
             step0 = 0
             c.initialize(cs.t_start)
             if self.is_writer:
                 self.writer = RunWriter(self.output, toml, c.ranks, _now(),
                                         xdmf=self.case.output.xdmf, info=run_file_info(c))
-                if self.case.overrides:
-                    _record_overrides(self.output, self.case.overrides)
+                _record_meta(self.output, self.case.overrides)
             self._record(cs.t_start)
         status = "running"
         step = step0
@@ -489,18 +487,28 @@ def _read_checkpoint(path: Path, case_source: str) -> dict[str, Any]:
                             source=str(path)) from None
 
 
-def _record_overrides(path: Path, overrides: dict[str, Any]) -> None:
-    """The --set values of the run, as JSON in the attribute /meta overrides (the resolved
-    case_toml beside it already holds their effect). A restart adds its own to those of the
-    run it continues (a later value of a key wins)."""
+def _record_meta(path: Path, overrides: dict[str, Any]) -> None:
+    """Attributes of /meta, as JSON: ``overrides``, the --set values of the run (the resolved
+    case_toml beside it already holds their effect; a restart adds its own to those of the run
+    it continues, a later value of a key winning), and ``threads``, the numba and BLAS thread
+    counts of the writing rank (the results do not depend on numba's; BLAS runs on one thread
+    unless the environment says otherwise, and then the last bits depend on its count)."""
     import json
+    import os
+
+    from threadpoolctl import threadpool_info
 
     from .io.hdf5 import open_run_file
 
+    blas = [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
+    threads = {"numba": os.environ.get("NUMBA_NUM_THREADS", "default"),
+               "blas": max(blas, default=None)}
     with open_run_file(path, "r+") as f:
         meta = f["meta"]
-        merged = {**json.loads(meta.attrs.get("overrides", "{}")), **overrides}
-        meta.attrs["overrides"] = json.dumps(merged)
+        if overrides:
+            merged = {**json.loads(meta.attrs.get("overrides", "{}")), **overrides}
+            meta.attrs["overrides"] = json.dumps(merged)
+        meta.attrs["threads"] = json.dumps(threads)
 
 
 def _status_of(exc: CosimError) -> str:

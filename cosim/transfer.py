@@ -21,7 +21,6 @@ from .config import build_settings, param, settings_class
 from .errors import CouplingError, SettingsError
 from .interface import Interface
 from .registry import Registry
-from .threads import one_blas_thread
 
 transfers = Registry("transfer operator")
 
@@ -237,15 +236,13 @@ def _lowpass_matrix(s_bytes: bytes, cutoff: float, stop: float) -> np.ndarray:
     nmax = min(int(np.floor(2.0 * (b - a) / shortest + 1e-9)), n - 1)
     modes = np.arange(nmax + 1)
     basis = np.cos(np.pi * np.outer(s - a, modes) / (b - a))
-    # an SVD and a thin matrix product: their bits would depend on the BLAS thread count
-    with one_blas_thread():
-        project = np.linalg.pinv(basis)  # least-squares coefficients of the modes
-        if shortest < cutoff:
-            k = np.pi * modes / (b - a)
-            kc, ks = 2.0 * np.pi / cutoff, 2.0 * np.pi / stop
-            frac = np.clip((k - kc) / (ks - kc), 0.0, 1.0)
-            project = (np.cos(0.5 * np.pi * frac) ** 2)[:, None] * project
-        out = basis @ project
+    project = np.linalg.pinv(basis)  # least-squares coefficients of the modes
+    if shortest < cutoff:
+        k = np.pi * modes / (b - a)
+        kc, ks = 2.0 * np.pi / cutoff, 2.0 * np.pi / stop
+        frac = np.clip((k - kc) / (ks - kc), 0.0, 1.0)
+        project = (np.cos(0.5 * np.pi * frac) ** 2)[:, None] * project
+    out = basis @ project
     out.setflags(write=False)
     return out
 

@@ -38,8 +38,6 @@ from typing import Literal
 import numpy as np
 import scipy.linalg
 
-from cosim.threads import one_blas_thread
-
 from . import _kernels, _reference
 
 Backend = Literal["numba", "numpy"]
@@ -340,8 +338,7 @@ class MixedBVP:
                     Rphi[j] = float(tangent[i] @ normal[j]) * Dmat[i]
                     Rq[j] = 0.0
         self.A, self.Rphi, self.Rq = A, Rphi, Rq
-        with one_blas_thread():
-            self.lu = scipy.linalg.lu_factor(A, check_finite=False)
+        self.lu = scipy.linalg.lu_factor(A, check_finite=False)
 
     def solve(self, phi_known, q_known):
         """Solve for the missing half of the boundary data.
@@ -369,8 +366,7 @@ class MixedBVP:
     def dirichlet_to_unknowns(self, columns) -> np.ndarray:
         """The dense (N, len(columns)) map from phi at the Dirichlet nodes ``columns`` (with zero
         Neumann data) to the unknown vector x (q at Dirichlet nodes, phi at Neumann nodes)."""
-        with one_blas_thread():  # many right-hand sides: a level-3 solve, thread-dependent
-            return scipy.linalg.lu_solve(self.lu, self.Rphi[:, columns], check_finite=False)
+        return scipy.linalg.lu_solve(self.lu, self.Rphi[:, columns], check_finite=False)
 
 
 def solve_mixed(G, H, dirichlet_mask, phi_known, q_known, *, nodes, elements,

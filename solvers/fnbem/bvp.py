@@ -14,8 +14,6 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-from cosim.threads import one_blas_thread
-
 from . import _bem, _kernels
 from .geometry import FREE, Boundary, d_ds
 
@@ -90,8 +88,7 @@ class LinearSolver:
 
     def factor(self, A: np.ndarray, nodes: np.ndarray | None = None) -> None:
         try:
-            with one_blas_thread():
-                self.lu = sla.lu_factor(A, check_finite=False)
+            self.lu = sla.lu_factor(A, check_finite=False)
         except (ValueError, np.linalg.LinAlgError) as exc:
             raise SolveFailed(f"LU factorisation failed: {exc}") from None
         self.lu_nodes = None if nodes is None else np.array(nodes, dtype=float)
@@ -134,8 +131,7 @@ class LinearSolver:
             x, its, ok = self._refine(A, b)
             self.iterations += its
             if not ok:
-                with one_blas_thread():
-                    x = sla.solve(A, b)
+                x = sla.solve(A, b)
                 self.stale = True
             elif its > self.refactor_iterations:
                 self.stale = True
@@ -149,8 +145,7 @@ class LinearSolver:
             x, _, ok = self._refine(A, b)
             if ok:
                 return x
-        with one_blas_thread():
-            return sla.solve(A, b)
+        return sla.solve(A, b)
 
 
 def solve(bnd: Boundary, phi_d: np.ndarray, q_n: np.ndarray, lin: LinearSolver,

@@ -23,8 +23,6 @@ import pyamg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from cosim.threads import one_blas_thread
-
 from . import _kernels as K
 
 
@@ -66,8 +64,7 @@ def pack_hierarchy(ml) -> tuple:
     def cat(xs, dt):
         return np.ascontiguousarray(np.concatenate(xs).astype(dt)) if xs else np.zeros(0, dt)
 
-    with one_blas_thread():
-        cinv = np.ascontiguousarray(np.linalg.pinv(levels[-1].A.toarray()))
+    cinv = np.ascontiguousarray(np.linalg.pinv(levels[-1].A.toarray()))
     return (lev, cat(a_ip, np.uint32), cat(a_ix, np.uint32), cat(a_dat, float),
             cat(invd, float), cat(p_ip, np.uint32), cat(p_ix, np.uint32), cat(p_dat, float),
             cinv)
@@ -175,15 +172,12 @@ class PressureSolver:
         # generator: seed it for the set-up (and put the caller's state back), so that the same
         # matrix always gives the same hierarchy -- runs repeat bit for bit, and an MPI run
         # repeats a serial one.
-        # On one BLAS thread: its dot products of long vectors and its coarse-level SVD would
-        # otherwise change in the last bits with the thread count.
         saved = np.random.get_state()  # noqa: NPY002 (pyamg uses the legacy generator)
         np.random.seed(20070805)  # noqa: NPY002
         try:
-            with one_blas_thread():
-                self._ml = pyamg.smoothed_aggregation_solver(
-                    a, symmetry="symmetric", max_coarse=200,
-                    strength=("symmetric", {"theta": self.theta}))
+            self._ml = pyamg.smoothed_aggregation_solver(
+                a, symmetry="symmetric", max_coarse=200,
+                strength=("symmetric", {"theta": self.theta}))
         finally:
             np.random.set_state(saved)  # noqa: NPY002
         if self.engine == "numba":

@@ -3,12 +3,15 @@ same run file, bit for bit, as one process on one or two threads; a rank killed 
 recovered from the last checkpoint to the same final output.
 """
 
+import json
+import os
 import re
 import signal
 import subprocess
 import time
 from pathlib import Path
 
+import h5py
 import pytest
 
 from tests.conftest import cosim_cmd, ode_case, run_cosim
@@ -32,9 +35,9 @@ def short(case: Path, tmp: Path, t_end: float, interval: float) -> Path:
 @pytest.mark.parametrize(("name", "t_end", "interval"), [("demo_mps.toml", 0.1, 0.02),
                                                          ("demo.toml", 0.2, 0.1)])
 def test_two_rank_hybrid_equals_one_process_bit_for_bit(tmp_path, name, t_end, interval):
-    """Also across thread counts: one process on two BLAS and numba threads gives the bits of
-    two ranks on one thread each (the factorisations run on one BLAS thread, cosim.threads;
-    before that the low-pass filter's SVD already differed at the first step)."""
+    """Also across thread counts: one process with two numba threads gives the bits of two
+    ranks with one each. BLAS runs on one thread (on two, OpenBLAS changed the low-pass
+    filter's SVD in the last bits at the first step), and the run file says so."""
     case = short(CASES / name, tmp_path, t_end, interval)
     one, two, wide = tmp_path / "one.h5", tmp_path / "two.h5", tmp_path / "wide.h5"
     r1 = run_cosim("run", str(case), "-o", str(one), "-q", "--threads", "1", timeout=600)
@@ -43,9 +46,14 @@ def test_two_rank_hybrid_equals_one_process_bit_for_bit(tmp_path, name, t_end, i
     assert r2.returncode == 0, r2.stderr
     assert "rank 0 (solver upper)" in r2.stderr and "rank 1 (solver lower)" in r2.stderr
     assert_same_run_files(one, two)
-    r3 = run_cosim("run", str(case), "-o", str(wide), "-q", "--threads", "2", timeout=600)
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+    r3 = run_cosim("run", str(case), "-o", str(wide), "-q", "--threads", "2", timeout=600,
+                   env=env)
     assert r3.returncode == 0, r3.stderr
     assert_same_run_files(one, wide)
+    with h5py.File(wide, "r") as f:
+        assert json.loads(f["meta"].attrs["threads"]) == {"numba": "2", "blas": 1}
 
 
 def test_restart_after_a_killed_rank_reaches_the_uninterrupted_output(write_case, tmp_path):
@@ -63,8 +71,6 @@ def test_restart_after_a_killed_rank_reaches_the_uninterrupted_output(write_case
     while not ckpt.exists() and time.monotonic() < deadline:
         time.sleep(0.05)
     time.sleep(0.3)
-    import os
-
     os.kill(int(pids["1"]), signal.SIGKILL)
     proc.communicate(timeout=20)
     assert proc.returncode != 0

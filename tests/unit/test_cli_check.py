@@ -123,16 +123,16 @@ def test_run_keeps_the_thread_count_of_the_environment(monkeypatch):
         monkeypatch.delenv(key)
     monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
     try:
-        assert _pin_threads(None, 1) == 1
+        assert _pin_threads(None) == 1
         assert all(p["num_threads"] == 1 for p in threadpool_info() if p["user_api"] == "blas")
     finally:
         if blas_before is not None:
             threadpool_limits(limits=blas_before, user_api="blas")
 
 
-def test_run_gives_numba_one_thread_unless_asked(monkeypatch):
-    """numba's pool: one thread by default (the MPS hybrid was slower with numba and BLAS both
-    on the 2 cores), ``--threads N`` gives it N; BLAS keeps cores / ranks."""
+def test_run_gives_numba_one_thread_unless_asked_and_blas_one(monkeypatch):
+    """numba's pool: one thread by default, ``--threads N`` gives it N; BLAS stays on one
+    thread (on more, OpenBLAS changes the last bits of the results with the thread count)."""
     from threadpoolctl import threadpool_info, threadpool_limits
 
     from cosim.cli import _pin_threads
@@ -145,11 +145,12 @@ def test_run_gives_numba_one_thread_unless_asked(monkeypatch):
         monkeypatch.delenv(key)
     monkeypatch.setattr("os.cpu_count", lambda: 4)
     try:
-        assert _pin_threads(None, 2) == 2
+        assert _pin_threads(None) == 1
         assert os.environ["NUMBA_NUM_THREADS"] == "1"
-        assert os.environ["OPENBLAS_NUM_THREADS"] == "2"
-        assert _pin_threads(3, 1) == 3
+        assert os.environ["OPENBLAS_NUM_THREADS"] == "1"
+        assert _pin_threads(3) == 1
         assert os.environ["NUMBA_NUM_THREADS"] == "3"
+        assert all(p["num_threads"] == 1 for p in threadpool_info() if p["user_api"] == "blas")
     finally:
         if blas_before is not None:
             threadpool_limits(limits=blas_before, user_api="blas")
@@ -170,7 +171,7 @@ def test_run_keeps_a_blas_count_of_the_environment_beside_numbas(monkeypatch):
     monkeypatch.setenv("NUMBA_NUM_THREADS", "2")
     monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
     try:
-        assert _pin_threads(None, 1) == 1
+        assert _pin_threads(None) == 1
         assert os.environ["NUMBA_NUM_THREADS"] == "2"
         assert os.environ["OMP_NUM_THREADS"] == "1"
         assert all(p["num_threads"] == 1 for p in threadpool_info() if p["user_api"] == "blas")
