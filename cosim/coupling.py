@@ -63,6 +63,10 @@ class Transport:
     def barrier(self) -> None:
         pass
 
+    def local_processes(self) -> dict[int, str]:
+        """The run's processes on this host: pid -> a name such as "rank 1 (solver b)"."""
+        return {}
+
     def announce_divergence(self, message: str) -> None:
         """Tell the other ranks that a solver here diverged: their next wait raises
         :class:`~cosim.errors.PeerDiverged`, so that every rank undoes the step and the ranks

@@ -140,6 +140,10 @@ class MPITransport(Transport):
         label = self.labels.get(rank)
         return f"rank {rank}" + (f" ({label})" if label else "")
 
+    def local_processes(self) -> dict[int, str]:
+        return {pid: self.describe(r) for r, (host, pid) in enumerate(self.peers)
+                if host == self._host}
+
     # -- waiting ------------------------------------------------------------------------------
     def _watch(self, peer: int | None) -> None:
         """Raise RankLost if any rank reported an error, or if ``peer`` died."""

@@ -224,6 +224,7 @@ class Runner:
                 self.writer = RunWriter(self.output, toml, c.ranks, _now(), resume=ck["counts"],
                                         xdmf=self.case.output.xdmf, info=run_file_info(c))
                 _record_meta(self.output, self.case.overrides)
+                self.writer.watch(self.transport.local_processes())
         else:
             step0 = 0
             c.initialize(cs.t_start)
@@ -231,6 +232,7 @@ class Runner:
                 self.writer = RunWriter(self.output, toml, c.ranks, _now(),
                                         xdmf=self.case.output.xdmf, info=run_file_info(c))
                 _record_meta(self.output, self.case.overrides)
+                self.writer.watch(self.transport.local_processes())
             self._record(cs.t_start)
         status = "running"
         step = step0

@@ -47,6 +47,7 @@ import os
 import socket
 import subprocess
 import sys
+import time
 import weakref
 from collections.abc import Mapping
 from multiprocessing.connection import Connection
@@ -143,6 +144,14 @@ class RunWriter:
             raise
         self._call("set_status", (status,))
 
+    def watch(self, processes: Mapping[int, str]) -> None:
+        """Processes of the run to watch (pid -> a name such as "rank 1 (solver b)"): when the
+        run is killed, the status names the one that ended first. Under ``mpirun`` the
+        launcher kills the other ranks at once when one dies, before any of them can say which
+        it was."""
+        if self._conn is not None and processes:
+            self._call("watch", (dict(processes),))
+
     def close(self) -> None:
         """End the child (after everything handed to it is written)."""
         if self._conn is not None:
@@ -204,7 +213,7 @@ def _apply(w: RunFileWriter, op: str, args: tuple[Any, ...], replay: bool) -> An
     if op == "flush_steps":
         w._steps.extend(args[0])
         return w.flush_steps(replay=replay)
-    if op == "close":
+    if op in ("close", "watch"):
         return None
     return getattr(w, op)(*args)
 
@@ -235,11 +244,14 @@ def serve() -> None:
     except (EOFError, OSError):
         os._exit(0)
     status_set = closed = False
+    ended: list[str] = []   # the watched processes, in the order they ended
     while not closed:
         try:
             op, args = conn.recv()
         except Exception:   # the run's process is gone (a message cut short is dropped)
             break
+        if op == "watch":
+            _watch_processes(args[0], ended)
         try:
             reply: tuple[str, Any] = ("ok", _apply(w, op, args, replay=False))
         except Exception as exc:
@@ -257,8 +269,34 @@ def serve() -> None:
             else:
                 break
     if not closed and not status_set:
+        time.sleep(0.05)   # the watcher's last wake-up
+        first = f": {ended[0]} ended first" if ended else ""
         try:
-            w.set_status(KILLED)
+            w.set_status(KILLED + first)
         except Exception:
             pass
     os._exit(0)
+
+
+def _watch_processes(processes: Mapping[int, str], ended: list[str]) -> None:
+    """Append the name of each process in ``processes`` to ``ended`` as it ends (a thread
+    waiting on Linux pidfds; nothing where they are not available)."""
+    import select
+    import threading
+
+    fds = {}
+    for pid, name in processes.items():
+        try:
+            fds[os.pidfd_open(pid)] = (f"{name[:-1]}, pid {pid})" if name.endswith(")")
+                                       else f"{name} (pid {pid})")
+        except (AttributeError, OSError):
+            return
+
+    def wait() -> None:
+        while fds:
+            ready, _, _ = select.select(list(fds), [], [])
+            for fd in ready:   # (two that end within one wake-up come in either order)
+                ended.append(fds.pop(fd))
+                os.close(fd)
+
+    threading.Thread(target=wait, daemon=True).start()

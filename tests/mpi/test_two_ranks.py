@@ -13,7 +13,7 @@ import pytest
 from cosim.io import read_checkpoint, read_snapshots
 from cosim.io.hdf5 import read_status
 from tests.conftest import ODE_MATRIX, cosim_cmd, mpirun, ode_case, run_cosim
-from tests.unit.test_run_output import assert_same_run_files
+from tests.unit.test_run_output import assert_same_run_files, wait_for_status
 
 pytestmark = pytest.mark.mpi
 
@@ -121,6 +121,11 @@ def test_sigkill_of_one_rank_ends_the_other_within_10_s(write_case, tmp_path, vi
     # either the surviving rank reports the loss itself, or the launcher reports the killed
     # process (whose pid the layout line maps to its rank) and ends the other
     assert f"rank {victim} (solver" in rest_err or f"PID {pids[victim]}" in text, text
+    # the launcher mostly kills the other rank before it can say which one died; then the
+    # run file's writer process says it
+    status = wait_for_status(out)
+    assert status == (f"killed: rank {victim} (solver {'ab'[victim]}, pid {pids[victim]}) "
+                      "ended first") or f"rank {victim} (solver" in status, status
 
 
 def test_a_rank_without_a_solver_waits_for_the_writer(write_case, tmp_path):
