@@ -3,6 +3,8 @@
 Plugin ``mps`` = :class:`MPSSolver`; settings :class:`Settings`. See ``solvers/mps/README.md``.
 """
 
+from ._kernels import DUMMY, FLUID, GHOST, WALL
 from .solver import MPSSolver, Settings
 
-__all__ = ["MPSSolver", "Settings"]
+# FLUID, WALL, DUMMY, GHOST: the values of ``MPSSolver.kind`` (particle kinds).
+__all__ = ["DUMMY", "FLUID", "GHOST", "WALL", "MPSSolver", "Settings"]

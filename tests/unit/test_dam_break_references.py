@@ -1,15 +1,12 @@
-"""The dam-break reference series and the Buchner plot script (cases/dam_break)."""
+"""The dam-break reference series and the Buchner plot script (cosim_validation)."""
 
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 
-CASE = Path(__file__).resolve().parents[2] / "cases" / "dam_break"
-sys.path.insert(0, str(CASE))
-import buchner  # noqa: E402
-from common import decourcy_wall_series, lobovsky_wall_series  # noqa: E402
+from cosim_validation import buchner
+from cosim_validation.dam_break import decourcy_wall_series, lobovsky_wall_series
 
 
 def test_reference_series_are_on_a_uniform_grid_and_keep_their_figures():
@@ -29,10 +26,11 @@ def test_plot_writes_a_png_and_a_missing_file_exits_with_2(tmp_path):
     np.savez(tmp_path / "run.npz", ts=ts, ps=0.4 * np.ones_like(ts), pw=ts * 0,
              **{"p_at_0.06": 0.8 * np.ones_like(ts)})
     out = tmp_path / "p1.png"
-    done = subprocess.run([sys.executable, str(CASE / "buchner_plot.py"), str(tmp_path / "run.npz"),
-                           "-o", str(out)], capture_output=True, text=True)
+    done = subprocess.run([sys.executable, "-m", "cosim_validation.buchner_plot",
+                           str(tmp_path / "run.npz"), "-o", str(out)],
+                          capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert out.stat().st_size > 10_000
-    bad = subprocess.run([sys.executable, str(CASE / "buchner_plot.py"),
+    bad = subprocess.run([sys.executable, "-m", "cosim_validation.buchner_plot",
                           str(tmp_path / "none.npz")], capture_output=True, text=True)
     assert bad.returncode == 2 and "none.npz: no such file" in bad.stderr

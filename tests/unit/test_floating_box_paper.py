@@ -1,16 +1,12 @@
-"""The figures of cases/floating_box/paper.py on signals and particle sets with known answers."""
+"""The figures of cosim_validation.floating_box_paper on signals and particle sets with known
+answers."""
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-_PATH = Path(__file__).resolve().parents[2] / "cases" / "floating_box" / "paper.py"
-_spec = importlib.util.spec_from_file_location("floating_box_paper", _PATH)
-paper = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(paper)
+from cosim_validation import floating_box_paper as paper
 
 
 def test_harmonic_fit_and_period_with_a_drift():

@@ -1,24 +1,78 @@
-"""The validation index points at scripts and modules that exist."""
+"""The validation index: every registered check points at a script and a figure function
+that exist, and the report page carries per check what it promises."""
 
+import importlib
 import importlib.util
 from pathlib import Path
 
 import pytest
 
-from cosim.validate import VALIDATIONS, main
+from cosim.validate import CHECKS, VALIDATIONS, Check, Outcome, main, run_checks, write_report
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.parametrize("name", sorted(VALIDATIONS))
 def test_validation_target_exists(name):
-    _, cmd = VALIDATIONS[name]
-    if cmd[0] == "-m":
-        assert importlib.util.find_spec(cmd[1]) is not None, cmd
-        if cmd[1] == "pytest":
-            assert Path(cmd[-1]).exists()
-    else:
-        assert Path(cmd[0]).exists(), cmd
+    c = VALIDATIONS[name]
+    assert c.script[0] == "-m", c.script
+    assert importlib.util.find_spec(c.script[1]) is not None, c.script
+    if c.script[1] == "pytest":
+        assert (ROOT / c.script[-1]).exists()
+    module, function = c.figure.split(":")
+    assert callable(getattr(importlib.import_module(module), function)), c.figure
+    assert c.section in (ROOT / "docs" / "validation.md").read_text().lower().replace(
+        " ", "-").replace("(", "").replace(")", ""), c.section
+
+
+def test_names_are_unique():
+    assert len(VALIDATIONS) == len(CHECKS)
 
 
 def test_unknown_validation_is_a_usage_error(capsys):
     assert main(["bemm"]) == 2
     assert "did you mean 'bem'" in capsys.readouterr().err
+    assert main(["--report", "--only", "bemm"]) == 2
+    assert "did you mean 'bem'" in capsys.readouterr().err
+
+
+def passing(quick, plots):
+    (plots / "p.png").write_bytes(b"png")
+    return Outcome({"error": "0.5 %" if quick else "0.2 %"}, True, plots / "p.png", "coarse")
+
+
+def failing(quick, plots):
+    return Outcome({"error": "7 %"}, False)
+
+
+def broken(quick, plots):
+    raise ValueError("no such run")
+
+
+def _check(name, function, quick=True):
+    return Check(name, f"what {name}", f"reference {name}", f"tolerance {name}",
+                 f"python -m x.{name}", ("-m", "x"), f"{__name__}:{function}", quick, "mps")
+
+
+def test_report_has_per_check_reference_figure_tolerance_result_and_command(tmp_path):
+    checks = (_check("a", "passing"), _check("b", "failing"), _check("c", "broken"),
+              _check("d", "passing", quick=False))
+    rows = run_checks(checks, True, tmp_path / "report", log=lambda s: None)
+    page = tmp_path / "report.md"
+    write_report(rows, page, True, "abc1234", "2026-01-01 00:00 UTC", 12.0)
+    text = page.read_text()
+    assert "commit `abc1234` on 2026-01-01 00:00 UTC, quick" in text
+    assert "1 pass, 1 fail, 1 errors" in text and "1 not run in quick mode" in text
+    for name in "abcd":
+        assert f"## {name}" in text and f"- Reference: reference {name}" in text
+        assert f"- Tolerance: tolerance {name}" in text and f"`python -m x.{name}`" in text
+    assert "| error | 0.5 % |" in text            # the quick version ran, not the full one
+    assert "**FAIL**" in text and "ValueError: no such run" in text
+    assert "![a](report/p.png)" in text
+    assert "- Result: **not run (no quick version)**" in text
+
+
+def test_full_report_runs_the_checks_without_a_quick_version(tmp_path):
+    rows = run_checks((_check("d", "passing", quick=False),), False, tmp_path,
+                      log=lambda s: None)
+    assert rows[0].outcome.figures == {"error": "0.2 %"}

@@ -5,7 +5,7 @@ fully nonlinear BEM over the whole depth (coarse in time: t = 3 s).
 Both are the case files (cases/wave_channel/fnbem_bem_b.toml, cases/fnbem_channel/case.toml)
 cut at t = 3 s, when the waves cover x < ~2.5 m. Measured: RMS difference of the free surface
 over x in [0.3, 3.4] m 0.10 % of the reference wave height (54.8 mm) at t = 3 s, 0.3 % at
-t = 5 s (full runs, cases/wave_channel/analyse.py); the bound is 1 %. With the
+t = 5 s (full runs, cosim_validation/wave_channel.py); the bound is 1 %. With the
 lower nodes 4x finer than the upper ones (phi linearly interpolated) the same figure is 11 %
 at t = 5 s: the test sees interpolation errors.
 """

@@ -5,7 +5,7 @@ first wavelength past the plunger.
 ``cases/fnbem_channel/case.toml`` cut at t = 3 s, when the waves of the reference cover
 x < ~2 m with a height of ~42 mm over x in [0.5, 1.5] m. At this coarse spacing the particle
 discretisation's own error is measured too, by the same case as MPS over the full depth
-(``cases/wave_channel/benchmark.py``'s variant, same dp, same sub-steps) against the same
+(``cosim_validation/hybrid_speed.py``'s variant, same dp, same sub-steps) against the same
 reference. The hybrid must not be worse than that by more than 3 % of the wave height (the
 exchange's share), nor its wave train (best-fit shift against the reference) further off than
 the full-depth run's by more than 2 dp. Measured on the unperturbed runs: RMS 12.65 % against
@@ -14,7 +14,7 @@ the full depth's 13.14 % of 42.3 mm; shift 0.010 m against 0.040 m. The hybrid's
 
 Each figure is one draw of a chaotic run. With the fluid's start jittered by 1e-6 dp, 6 seeds:
 hybrid 13.64 +- 0.59 % (standard deviation 1.46), full depth 12.59 +- 0.70 % (1.71);
-`python cases/wave_channel/ensemble.py --seeds 6 [--full-depth]`. A failure of the 3-point
+`python -m cosim_validation.ensemble --seeds 6 [--full-depth]`. A failure of the 3-point
 test after an unrelated change should be checked against those means first.
 
 Two strict xfails hold the targets the coarse hybrid does not reach (an RMS difference within
@@ -23,17 +23,14 @@ measured figures, and they turn into passes (and so fail, being strict) the day 
 reached.
 """
 
-import sys
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from cosim_validation.hybrid_speed import full_depth_variant
 from tests.conftest import run_case_data, run_case_file, surface_profile
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "cases" / "wave_channel"))
-from benchmark import full_depth_variant  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 DEMO = ROOT / "cases" / "wave_channel" / "demo_mps.toml"

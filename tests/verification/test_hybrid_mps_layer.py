@@ -4,7 +4,7 @@ The MPS layer of ``cases/wave_channel/demo_mps.toml`` (dp = 20 mm, depth d = 0.1
 matching row; tank shortened to L = 1.5 m, no wavemaker, no damping) is started from the exact
 state of a linear standing wave of wavelength L in water of depth h = 0.5 m (amplitude 15 mm)
 and its row is moved with the exact u_z(x, -d, t), no BEM in the loop
-(``cases/wave_channel/mps_layer.py``). Compared over t = 0.25-2 s with the exact linear values,
+(``cosim_validation/mps_layer.py``). Compared over t = 0.25-2 s with the exact linear values,
 by a least-squares fit at the wave's frequency of the projections on cos(k x):
 
 * the surface elevation: measured amplitude ratio 0.98-1.01, phase +1…+5 deg;
@@ -28,14 +28,11 @@ density-term error above, tight enough that the end-of-step head (1.61) fails, w
 second test checks. Each run ~10 s.
 """
 
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "cases" / "wave_channel"))
-import mps_layer  # noqa: E402
+from cosim_validation import mps_layer
 
 
 @pytest.fixture(scope="module")

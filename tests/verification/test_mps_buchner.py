@@ -1,6 +1,6 @@
 """Buchner's dam break: MPS pressure at P1 against a fine independent solution of the same flow.
 
-Coarse version of cases/dam_break/buchner.py. Column H = 0.6 m x 2H, tank 5.366 H, P1 on the
+Coarse version of cosim_validation/buchner.py. Column H = 0.6 m x 2H, tank 5.366 H, P1 on the
 right wall 0.16 m (0.267 H) above the floor; p* = p/(rho g H) against t* = t sqrt(g/H). The
 reference is not the experiment (which a converged 2D solution misses at P1: docs/validation.md)
 but De Courcy et al.
@@ -27,12 +27,9 @@ too little pressure (the plain scheme's drag-slowed layer), or a pressure off by
 fails.
 """
 
-import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "cases" / "dam_break"))
-import buchner  # noqa: E402
-from common import decourcy_wall_series  # noqa: E402
+from cosim_validation import buchner
+from cosim_validation.dam_break import decourcy_wall_series
 
 SETTINGS = {"wall_slip": True, "shifting": 0.01}
 LOW = 0.06    # the second height of the reference (0.1 H)

@@ -1,6 +1,6 @@
 """A layer turned up a wall: MPS wall pressure against the exact steady corner flow.
 
-Coarse version of cases/dam_break/corner_flow.py (the Buchner impact in isolation, g = 0): a
+Coarse version of cosim_validation/corner_flow.py (the Buchner impact in isolation, g = 0): a
 layer h = 0.1 m deep at U = 1 m/s turns up the right wall; the time-mean pressure of the wall
 particles over t in [0.55, 1.35] s (5-13 h/U after the front hits) is compared with steady
 potential flow, p / (rho U^2/2) = 1 - q^2 at z = (4h/pi)(artanh q + arctan q) (1.000, 0.847,
@@ -24,13 +24,10 @@ across, averaged over [0.35, 0.85] s: 46 % flagged, force 1.58.)
 """
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "cases" / "dam_break"))
-import corner_flow  # noqa: E402
+from cosim_validation import corner_flow
 
 
 def test_turning_layer_has_the_potential_flow_wall_pressure_and_converges():

@@ -1,5 +1,5 @@
 """Dam break: surge front against Martin & Moyce (1952), a = 2.25 in (coarse version of
-cases/dam_break/martin_moyce.py).
+cosim_validation/martin_moyce.py).
 
 The front is resolved to +-dp/2 = 0.05 a at 10 particles across (1.5-3 % of Z), and MPS fronts
 lead this experiment by about 12 % on average (the gate is lifted in finite time in the
@@ -18,13 +18,10 @@ these resolutions, so at 15 and 20 across we ask for it within 5 % of theirs: a 
 is slowed (too much drag or viscosity) or too fast by the size of the experimental gap fails.
 """
 
-import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "cases" / "dam_break"))
-import martin_moyce  # noqa: E402
+from cosim_validation import martin_moyce
 
 
 def test_surge_front_coarse():

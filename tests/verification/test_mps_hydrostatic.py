@@ -8,17 +8,13 @@ within 3 %, the RMS error at the end within 6 % of rho g H (about one cell of he
 misflagged interior particle after 0.5 s.
 """
 
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "cases" / "hydrostatic"))
-import run as hydro  # noqa: E402
-
-from cosim.config import build_settings  # noqa: E402
-from solvers.mps import MPSSolver, Settings  # noqa: E402
+from cosim.config import build_settings
+from cosim_validation import hydrostatic as hydro
+from solvers.mps import MPSSolver, Settings
 
 
 def test_hydrostatic_tank_coarse():

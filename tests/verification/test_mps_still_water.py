@@ -17,11 +17,8 @@ p_j - p_i sum and slides over the row below).
 """
 
 import math
-import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "cases" / "hydrostatic"))
-import still_water  # noqa: E402
+from cosim_validation import still_water
 
 DP = 0.01
 SCALE = math.sqrt(9.81 * DP)

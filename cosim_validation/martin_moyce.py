@@ -7,7 +7,7 @@ with three resolutions, their convergence. The front is the leading edge of the 
 cluster of fluid particles linked by pairs closer than 2.1 dp (no lone spray droplet), plus
 dp/2; ``front_nearest`` is a second measure that agrees to within 0.6 %.
 
-    OMP_NUM_THREADS=1 python cases/dam_break/martin_moyce.py --across 20 30 40
+    OMP_NUM_THREADS=1 python -m cosim_validation.martin_moyce --across 20 30 40
 """
 
 from __future__ import annotations
@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import time
 from pathlib import Path
 
@@ -23,13 +22,12 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))   # this checkout's solvers/
-from common import CASE_DATA, read_csv  # noqa: E402
-
-from cosim import SolverDiverged  # noqa: E402
-from cosim.config import build_settings  # noqa: E402
-from solvers.mps import MPSSolver, Settings  # noqa: E402
+from cosim import SolverDiverged
+from cosim.config import build_settings
+from cosim.validate import Outcome
+from cosim_validation import pyplot
+from cosim_validation.dam_break import CASE_DATA, read_csv
+from solvers.mps import MPSSolver, Settings
 
 A = 2.25 * 0.0254
 G = 9.81
@@ -138,6 +136,42 @@ def run(across: int = 40, formulation: str = "lownoise", t_star_end: float = 3.2
             "steps": m.step_count, "n_fluid": m.n_fluid0, "dp": dp, "Z_at_T": zs,
             "T_exp": exp[sel, 0]}
 
+
+def check(quick: bool, plots: Path) -> Outcome:
+    """Low-noise MPS at 10 / 15 / 20 particles across (quick: 10) against the experiment and
+    Koshizuka & Oka's MPS, with the bounds of tests/verification/test_mps_dam_break.py."""
+    across = (10,) if quick else (10, 15, 20)
+    res = [run(n) for n in across]
+    figures, ok = {}, True
+    for n, r in zip(across, res, strict=True):
+        figures[f"a/dp = {n}: mean error vs Martin & Moyce; signed vs Koshizuka & Oka"] = (
+            f"{100 * r['err']:.1f} %; {100 * r['err_ko_mps']:+.1f} %")
+        ok &= r["err"] <= 0.20 and r["bias"] > 0.0
+        if n >= 15:
+            ok &= abs(r["err_ko_mps"]) <= 0.05
+    if len(res) == 3:
+        d0 = float(np.mean(np.abs(res[1]["Z_at_T"] - res[0]["Z_at_T"])))
+        d1 = float(np.mean(np.abs(res[2]["Z_at_T"] - res[1]["Z_at_T"])))
+        p = observed_order(np.array([r["dp"] for r in res]), (d0, d1))
+        figures["mean |dZ| between successive resolutions; observed order"] = (
+            f"{d0:.3f} -> {d1:.3f}; {p:.2f}")
+        ok &= d1 < d0 and p > 0.5
+    exp = read_csv("martin_moyce_1952_a2.25in.csv")
+    ko = read_csv("koshizuka_oka_1996_mps_front.csv", CASE_DATA)
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(exp[:, 0], exp[:, 1], "ko", ms=4, label="Martin & Moyce 1952")
+    ax.plot(ko[:, 0], ko[:, 1], "k--", label="Koshizuka & Oka 1996 (MPS)")
+    for n, r in zip(across, res, strict=True):
+        ax.plot(r["T"], r["Z"], label=f"MPS, a/dp = {n}")
+    ax.set_xlabel("T = t (2g/a)^0.5")
+    ax.set_ylabel("Z = x_front / a")
+    ax.legend()
+    fig.tight_layout()
+    png = plots / "mps-dambreak.png"
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+    return Outcome(figures, ok, png, note="a = 2.25 in, lownoise, T up to 3.2")
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

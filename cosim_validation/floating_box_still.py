@@ -15,16 +15,19 @@ stays at n0); the box follows the water it floats in. The draft from z = 0 is pr
 
 Run from the repository root::
 
-    OMP_NUM_THREADS=1 python cases/floating_box/still_water.py      # dp 10 mm, 5 s / 10 s
+    OMP_NUM_THREADS=1 python -m cosim_validation.floating_box_still      # dp 10 mm, 5 s / 10 s
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 import numpy as np
-from common import HERE, box_dims, run, save, table
+
+from cosim.validate import Outcome
+from cosim_validation.floating_box import box_dims, run, table
 
 CASE = "case_still.toml"
 
@@ -54,6 +57,34 @@ def windows(res: dict, err: np.ndarray, roll: np.ndarray) -> None:
               f"{roll[sel].max():.3f} deg; fluid RMS speed at {w:.1f} s "
               f"{1e3 * rms[sel][-1]:.1f} mm/s")
 
+
+def check(quick: bool, plots: Path) -> Outcome:
+    """(a) at the Archimedes draft, 5 s (quick: 2 s), and in the full version (b) released
+    20 % deeper, 10 s; dp 10 mm; the targets of the module docstring."""
+    dp = 0.01
+    base = table(CASE, dp=dp)
+    bw, d, _ = box_dims(base)
+    cols = level_columns(base, bw, dp)
+    t_a = 2.0 if quick else 5.0
+    res = run(base, t_a, level_x=cols)
+    dr, _ = drafts(res, d)
+    err = float(np.abs(dr / d - 1).max())
+    roll = float(np.degrees(np.abs(res["body_roll"])).max())
+    out = {f"(a) at the Archimedes draft, {t_a:g} s: max draft error; max roll; fluid inside":
+           f"{100 * err:.2f} %; {roll:.3f} deg; {int(res['body_fluid_inside'].max())}"}
+    ok = err < 0.02 and roll < 0.5
+    if not quick:
+        d_eq = d / 1.2
+        tab = table(CASE, dp=dp, body={"mass": 1000.0 * bw * d_eq})
+        res = run(tab, 10.0, level_x=cols)
+        dr, _ = drafts(res, d)
+        last = res["t"] >= res["t"][-1] - 1.0
+        mean = float(dr[last].mean() / d_eq)
+        out["(b) released 20 % deeper, 10 s: last-second mean draft / D_eq; range"] = (
+            f"{mean:.4f} ({100 * (mean - 1):+.2f} %); {dr[last].min() / d_eq:.3f}-"
+            f"{dr[last].max() / d_eq:.3f}")
+        ok &= abs(mean - 1) < 0.02
+    return Outcome(out, ok, note=f"case_still.toml, dp 10 mm, B {bw} m, D {d} m")
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -86,7 +117,6 @@ def main() -> None:
         print(f"    targets: 2 % and 0.5 deg -> {'PASS' if err.max() < 0.02 else 'FAIL'} / "
               f"{'PASS' if roll.max() < 0.5 else 'FAIL'}")
         windows(res, err, roll)
-        save(HERE / f"still_a_dp{a.dp:g}.npz", res)
     if a.only in (None, "b"):
         # released 20 % deeper than its equilibrium: the box stays where the fluid lattice
         # fits it (draft D) and is made lighter, M = rho B D / 1.2, so that its Archimedes
@@ -114,7 +144,6 @@ def main() -> None:
         ok = abs(mean_last / d_eq - 1) < 0.02
         print(f"    target: mean of the last second within 2 % of D_eq -> "
               f"{'PASS' if ok else 'FAIL'}")
-        save(HERE / f"still_b_dp{a.dp:g}.npz", res)
 
 
 if __name__ == "__main__":

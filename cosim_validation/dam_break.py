@@ -1,4 +1,9 @@
-"""Shared helpers of the dam-break validation scripts (read the reference CSV files)."""
+"""Shared helpers of the dam-break validations: the reference CSV files, the Buchner set-up,
+equal sub-steps, and the exact corner flow.
+
+The dam-break scripts step the MPS solver themselves (``advance_to``, ``next_substep``) rather
+than run a case through :class:`cosim.run.Runner`: they read probes, fronts or the wall
+pressure after every sub-step or output interval, which the run file does not hold."""
 
 from __future__ import annotations
 
@@ -7,9 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim_validation import CASES
+
 # The reference series, measured and computed, each file with its provenance in its header
 # (data/README.md lists them).
-CASE_DATA = Path(__file__).resolve().parent / "data"
+CASE_DATA = CASES / "dam_break" / "data"
 
 
 def read_csv(name: str, folder: Path = CASE_DATA) -> np.ndarray:
@@ -31,8 +38,7 @@ G = 9.81
 
 
 def buchner_solver(dp: float, extra: dict | None = None, formulation: str | None = None):
-    """An initialised MPS solver of the Buchner set-up (the callers put this checkout's root
-    on sys.path before importing this module). No ``probes`` setting: the scripts read
+    """An initialised MPS solver of the Buchner set-up. No ``probes`` setting: the scripts read
     ``probe_pressure`` themselves at every sub-step, and a solver probe would compute the
     same pressure again inside each advance for a series nobody reads."""
     from cosim.config import build_settings

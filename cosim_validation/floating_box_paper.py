@@ -23,23 +23,21 @@ the motions, fluid count, volume, particles inside and water on deck.
   with the most water on deck with ``--deck``). The run file's XDMF sidecar (RUN.xdmf, written
   by ``cosim run``) opens all snapshots in ParaView.
 
-    python cases/floating_box/paper.py /tmp/box_c.h5 --png-dir /tmp/box_c_png
+    python -m cosim_validation.floating_box_paper /tmp/box_c.h5 --png-dir /tmp/box_c_png
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import sys
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))   # this checkout first
-
-from cosim.io.hdf5 import open_run_file  # noqa: E402
-from solvers.mps import polygon as P  # noqa: E402
+from cosim.io.hdf5 import open_run_file
+from cosim.validate import Outcome
+from solvers.mps import polygon as P
 
 
 # ----------------------------------------------------------------------------- fits
@@ -238,6 +236,31 @@ def png(run: Run, i: int, path: Path, half_width: float = 0.6) -> None:
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
+
+def check(quick: bool, plots: Path) -> Outcome:
+    """Runs ``cases/floating_box/case_paper.toml`` (dp 5 mm, 15 s, hours on one core) and
+    reports the motions over the last 5 periods, the fluid count and the fluid inside."""
+    import tempfile
+
+    from cosim_validation import CASES, run_file
+
+    data = tomllib.loads((CASES / "floating_box" / "case_paper.toml").read_text())
+    with tempfile.TemporaryDirectory() as tmp:
+        path = run_file(data, Path(tmp) / "box5.h5")
+        run = Run(str(path), "upper")
+        s, T = run.series, run.period
+        t = s["time"]
+        out = {}
+        for k, scale, unit in (("body_sway", 1e3, "mm"), ("body_heave", 1e3, "mm"),
+                               ("body_roll", 180 / math.pi, "deg")):
+            r = motion_figures(t, s[k], T, 5)
+            out[f"{k[5:]}: amplitude at the wave period; best-fit period"] = (
+                f"{scale * r['amplitude']:.2f} {unit}; {r['best_period']:.3f} s")
+        nf = s["n_fluid"]
+        inside = int(s["body_fluid_inside"].max())
+        out["fluid particles (min / max); fluid centres inside (max)"] = (
+            f"{int(nf.min())} / {int(nf.max())}; {inside}")
+    return Outcome(out, inside == 0 and nf.min() == nf.max(), note="dp 5 mm, 15 s")
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

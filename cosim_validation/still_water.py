@@ -3,24 +3,20 @@
 Good MPS codes keep still water at a few mm/s; this prints how far from that we are. Settings
 of the solver can be overridden as JSON, e.g. ``--set '{"formulation": "plain"}'``.
 
-Run from the worktree root::
+Run from the repository root::
 
-    OMP_NUM_THREADS=1 python cases/hydrostatic/still_water.py --dp 0.02 --width 0.3 --depth 0.3
+    OMP_NUM_THREADS=1 python -m cosim_validation.still_water --dp 0.02 --width 0.3 --depth 0.3
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))   # this checkout's solvers/
-
-from cosim.config import build_settings  # noqa: E402
-from solvers.mps import MPSSolver, Settings  # noqa: E402
+from cosim.config import build_settings
+from solvers.mps import MPSSolver, Settings
 
 
 def run(dp: float = 0.02, width: float = 0.3, depth: float = 0.3, t_end: float = 0.5,

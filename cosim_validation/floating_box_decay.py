@@ -11,18 +11,21 @@ the 2D rectangle: the infinite-frequency added mass of its Lewis form (Lewis 192
 Macagno 1957: ``m_a = rho pi/2 M_s^2 ((1 + a1)^2 + 3 a3^2)``), and the added mass the
 measured period implies (see README.md).
 
-Run from the worktree root::
+Run from the repository root::
 
-    OMP_NUM_THREADS=1 python cases/floating_box/free_decay.py --dp 0.02 0.01 --t-end 4
+    OMP_NUM_THREADS=1 python -m cosim_validation.floating_box_decay --dp 0.02 0.01 --t-end 4
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 
 import numpy as np
-from common import OUT, RHO, G, box_dims, run, save, table
+
+from cosim.validate import Outcome
+from cosim_validation.floating_box import RHO, G, box_dims, run, table
 
 
 def lewis_coefficients(half_beam_over_draft: float, sigma: float) -> tuple[float, float]:
@@ -102,6 +105,34 @@ def extrema_period(t: np.ndarray, y: np.ndarray, t_max: float = 2.0) -> tuple[fl
     return p1, p2
 
 
+def decay(mode: str, dp: float, t_end: float, heave: float = 0.2,
+          roll_rate: float = 2.4) -> tuple[float, float]:
+    """Natural period (s) and damping ratio of one free decay (fit windows as in main)."""
+    base = table()
+    bw, d, _ = box_dims(base)
+    if mode == "heave":
+        tab = table(dp=dp, body={"mass": RHO * bw * d / (1 + heave)})
+    else:
+        tab = table(dp=dp, body={"velocity": [0.0, 0.0, roll_rate]})
+    res = run(tab, t_end, every=0.01)
+    per, zeta, _, _ = period_and_damping(res["t"], res[f"body_{mode}"],
+                                         0.9 if mode == "heave" else 1.0,
+                                         0.8 if mode == "heave" else 0.9)
+    return per, zeta
+
+
+def check(quick: bool, plots: Path) -> Outcome:
+    """Heave and roll at dp 10 and 5 mm (no quick version: the 5 mm runs take long)."""
+    out, ok = {}, True
+    for mode in ("heave", "roll"):
+        (p1, z1), (p2, z2) = decay(mode, 0.01, 2.5), decay(mode, 0.005, 1.6)
+        dev = abs(p2 - p1) / p2
+        out[f"{mode}: natural period, damping ratio at dp 10 / 5 mm; apart"] = (
+            f"{p1:.3f} s, {z1:.3f} / {p2:.3f} s, {z2:.3f}; {100 * dev:.1f} %")
+        ok &= dev < 0.05
+    return Outcome(out, ok, note="case_tank.toml; fits over the first 0.9 s (heave), 1.0 s "
+                   "(roll)")
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dp", type=float, nargs="+", default=[0.02, 0.01])
@@ -110,8 +141,6 @@ def main() -> None:
     ap.add_argument("--roll-rate", type=float, default=2.4,
                     help="initial roll rate, rad/s (from upright; ~10 deg of roll)")
     ap.add_argument("--modes", nargs="+", default=["heave", "roll"])
-    ap.add_argument("--reuse", action="store_true", help="analyse the stored runs in out/")
-    ap.add_argument("--tag", default="", help="suffix of the stored runs' file names")
     ap.add_argument("--heave-window", type=float, default=0.9, help="fit window, s")
     ap.add_argument("--roll-window", type=float, default=1.0, help="fit window, s")
     a = ap.parse_args()
@@ -133,12 +162,7 @@ def main() -> None:
             else:
                 tab = table(dp=dp, body={"velocity": [0.0, 0.0, a.roll_rate]})
                 key, y0 = "body_roll", None
-            stored = OUT / f"decay_{mode}_dp{dp:g}{a.tag}.npz"
-            if a.reuse and stored.exists():
-                res = dict(np.load(stored))
-                res.update(steps=-1, wall=float("nan"), inertia=_inertia(base))
-            else:
-                res = run(tab, a.t_end, every=0.01)
+            res = run(tab, a.t_end, every=0.01)
             y = res[key] if y0 is None else res[key] - y0
             window = a.heave_window if mode == "heave" else a.roll_window
             per, zeta, y_eq, rms = period_and_damping(res["t"], y, window,
@@ -178,7 +202,6 @@ def main() -> None:
                   f"{unit[1]}, RMS misfit {unit[0] * rms:.2f} {unit[1]}); max fluid inside "
                   f"{int(res['body_fluid_inside'].max())}; "
                   f"{res['steps']} steps, {res['wall']:.0f} s{extra}", flush=True)
-            save(stored, res)
         if len(a.dp) >= 2 and mode == "heave":
             q = [found[("ma0", dp)] for dp in a.dp]
             print(f"heave: initial added mass {', '.join(f'{x:.1f}' for x in q)} kg/m; "
@@ -204,11 +227,6 @@ def main() -> None:
           f"period {t_inf:.3f} s for M = {mass} kg/m, "
           f"{2 * math.pi * math.sqrt((RHO * bw * d / (1 + a.heave) + ma_inf) / k_heave):.3f} s "
           f"for the lighter heave-decay box")
-
-
-def _inertia(tab: dict) -> float:
-    bw, d, fb = box_dims(tab)
-    return tab["body"]["mass"] * (bw * bw + (d + fb) ** 2) / 12
 
 
 def _gm(tab: dict) -> float:

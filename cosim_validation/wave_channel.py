@@ -2,7 +2,7 @@
 zero crossings against linear dispersion and, when a fully nonlinear BEM run file of the same
 channel is given, the free-surface RMS difference and first-crest position against it.
 
-    python cases/wave_channel/analyse.py RUN.h5 [--reference FNBEM.h5] [--plots DIR]
+    python -m cosim_validation.wave_channel RUN.h5 [--reference FNBEM.h5] [--plots DIR]
 
 With a reference, also the drift of phi on the matching line: the slope of its
 spatial mean over t = 2-8 s (a linear fit) and its spatial standard deviation at t = 8 s, at
@@ -25,7 +25,9 @@ import h5py
 import numpy as np
 
 from cosim.io.hdf5 import open_run_file
+from cosim.validate import Outcome
 from cosim.waves import wavelength, wavelength_from_profile
+from cosim_validation import CASES, pyplot, run_file
 
 TIMES = (4.0, 4.5, 5.0, 7.5, 10.0)
 
@@ -188,6 +190,87 @@ def phi_drift(run: Path, reference: Path, t0: float = 2.0, t1: float = 8.0,
     return {"x": xl, "ref_depth": float(out.get("line_depth", float("nan"))),
             "run_depth": float(-pts[0, :, 1].mean()), "run": figures(th, hyb),
             "ref": figures(tr, pr)}
+
+
+def compare(run: Path, reference: Path, smooth: float = 0.0,
+            times: tuple[float, ...] = TIMES) -> dict:
+    """Wavelength by zero crossings (profiles at t = 7.5-10 s that the run has, over x in
+    [0.5, 3.4] m, smoothed over ``smooth`` m) and against linear dispersion, and the RMS
+    difference from the reference at ``times`` as a fraction of the reference's height."""
+    T, h = period_and_depth(run)
+    xs = np.arange(0.5, 3.4, 0.01)
+    lams = []
+    for t in (7.5, 8.0, 8.5, 9.0, 9.5, 10.0):
+        eta = surface(run, t, xs)
+        if eta is None:
+            continue
+        if smooth > 0:
+            eta = running_mean(eta, max(1, int(round(smooth / 0.01))))
+        try:
+            lams.append(wavelength_from_profile(xs, eta - np.nanmean(eta)))
+        except ValueError:
+            pass
+    rms, profiles = {}, {}
+    for t in times:
+        e1, e0 = surface(run, t, xs), surface(reference, t, xs)
+        if e1 is None or e0 is None:
+            continue
+        ok = np.isfinite(e1)
+        rms[t] = float(np.sqrt(np.mean((e1[ok] - e0[ok]) ** 2)) / (np.nanmax(e0) - np.nanmin(e0)))
+        profiles[t] = (e1, e0)
+    return {"wavelength": float(np.mean(lams)) if lams else float("nan"),
+            "linear": wavelength(T, h), "rms": rms, "xs": xs, "profiles": profiles}
+
+
+def _channel(name: str, t_end: float | None = None) -> dict:
+    data = tomllib.loads((CASES / name).read_text())
+    if t_end is not None:
+        data["case"]["t_end"] = t_end
+    return data
+
+
+def check(quick: bool, plots: Path) -> Outcome:
+    """The particle-free hybrid (``fnbem_bem_b.toml``) against the fully nonlinear BEM over
+    the full depth, 5 s (quick) or 10 s; the full version also runs case (b) at dp 5 mm
+    (``case_b.toml``, about 15 min on 2 threads)."""
+    import tempfile
+
+    t_end = 5.0 if quick else 10.0
+    out, ok = {}, True
+    with tempfile.TemporaryDirectory() as tmp:
+        ref = run_file(_channel("fnbem_channel/case.toml", t_end), Path(tmp) / "fnb.h5")
+        runs = [("particle-free hybrid (b)", "wave_channel/fnbem_bem_b.toml", 0.0, 0.01)]
+        if not quick:
+            runs.append(("case (b), dp 5 mm", "wave_channel/case_b.toml", 0.05, 0.10))
+        shown = None
+        for label, name, smooth, bound in runs:
+            path = run_file(_channel(name, t_end), Path(tmp) / f"{Path(name).stem}.h5")
+            c = compare(path, ref, smooth)
+            out[f"{label}: RMS difference at t = " + " / ".join(f"{t:g}" for t in c["rms"])
+                + " s"] = " / ".join(f"{100 * v:.1f}" for v in c["rms"].values()) + " %"
+            ok &= bool(c["rms"]) and max(c["rms"].values()) < bound
+            if np.isfinite(c["wavelength"]):
+                err = c["wavelength"] / c["linear"] - 1
+                out[f"{label}: wavelength (zero crossings) against linear"] = (
+                    f"{c['wavelength']:.3f} m ({100 * err:+.1f} %)")
+                if "dp 5 mm" in label:
+                    ok &= abs(err) < 0.02
+            shown = shown or (label, c)
+    label, c = shown
+    t_plot = max(c["profiles"])
+    e1, e0 = c["profiles"][t_plot]
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(8, 2.6))
+    ax.plot(c["xs"], 1e3 * e0, "k-", lw=1.2, label="fully nonlinear BEM, full depth")
+    ax.plot(c["xs"], 1e3 * e1, "r--", lw=1, label=label)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel(f"eta at t = {t_plot:g} s (mm)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    png = plots / "wave-channel.png"
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+    return Outcome(out, ok, png, note=f"plunger T = 1 s, h = 0.5 m, {t_end:g} s")
 
 
 def main(argv=None) -> None:

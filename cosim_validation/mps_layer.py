@@ -16,7 +16,7 @@ exchange computes it (``get_interface``: q = P/rho + g z and the kinetic head ke
 projected on cos(k x) and fitted by ``A sin(omega t) + B cos(omega t) + C`` over [t_fit, t_end];
 printed: the amplitude ratio to the exact value and the phase (deg; + = leads the exact one).
 
-    python cases/wave_channel/mps_layer.py --length 1.5 [--t-end 3] [--row-ux] [--dp 0.02]
+    python -m cosim_validation.mps_layer --length 1.5 [--t-end 3] [--dp 0.02]
 
 With the measured responses of eta and q the coupled problem's wavelength follows from the
 two-layer dispersion relation (``--model``: the ideal upper layer's head/velocity map scaled by
@@ -34,8 +34,11 @@ from pathlib import Path
 import numpy as np
 
 from cosim.config import build_settings
+from cosim.validate import Outcome
+from cosim_validation import CASES
+from solvers.mps import FLUID, GHOST
 
-DEMO = Path(__file__).resolve().parent / "demo_mps.toml"
+DEMO = CASES / "wave_channel" / "demo_mps.toml"
 
 
 def exact(k: float, h: float, a: float, g: float = 9.81):
@@ -66,10 +69,8 @@ def build(length: float, dp: float | None = None, overrides: dict | None = None,
 
 def column_elevation(mps, xc: np.ndarray) -> np.ndarray:
     """Highest fluid particle per column of width dp around xc, + dp/2 (as surface_elevation)."""
-    from solvers.mps import _kernels as K
-
     dp = mps.settings.dp
-    fl = mps.kind == K.FLUID
+    fl = mps.kind == FLUID
     x, z = mps.pos[fl, 0], mps.pos[fl, 1]
     col = np.clip(np.floor(x / dp).astype(int), 0, xc.size - 1)
     top = np.full(xc.size, -np.inf)
@@ -78,11 +79,9 @@ def column_elevation(mps, xc: np.ndarray) -> np.ndarray:
 
 
 def run(length: float, t_end: float = 3.0, a: float = 0.015, dp: float | None = None,
-        row_ux: bool = False, overrides: dict | None = None, verbose: bool = True,
-        full_depth: bool = False, dt: float | None = None, dummy_acc: bool = False):
+        overrides: dict | None = None, verbose: bool = True,
+        full_depth: bool = False, dt: float | None = None):
     """Drive the layer; returns a dict of time series (mode amplitudes) and the exact ones."""
-    from solvers.mps import _kernels as K
-
     mps, dt_case, h = build(length, dp, overrides)
     dt = dt_case if dt is None else dt
     d = mps.settings.tank.depth
@@ -96,29 +95,8 @@ def run(length: float, t_end: float = 3.0, a: float = 0.015, dp: float | None = 
     k = 2 * np.pi / length
     om, C, S = exact(k, h, a, g)
     mps.initialize(0.0)
-    if row_ux:
-        move = mps._move_matching
-
-        def move_with_ux(dt_, mps=mps, move=move):
-            move(dt_)
-            mps.vel[mps.match_members, 0] = mps.match_ux[mps.match_member_col]
-        mps._move_matching = move_with_ux
-    if dummy_acc and not full_depth:   # experiment: dummies under the row get rho (g + a)
-        dpress = mps._dummy_pressure
-        sel = np.isin(mps.dummy_idx, mps.match_members)
-        di = mps.dummy_idx[sel]
-        col = np.zeros(mps.pos.shape[0], dtype=np.int64)
-        col[mps.match_members] = mps.match_member_col
-        dcol = col[di]
-        wi = mps.dummy_parent[sel]
-
-        def dummy_with_acc(mps=mps, dpress=dpress):
-            dpress()
-            mps.p[di] = np.maximum(mps.p[di] + mps.settings.rho * mps.match_az[dcol]
-                                   * (mps.pos[wi, 1] - mps.pos[di, 1]), 0.0)
-        mps._dummy_pressure = dummy_with_acc
     L = mps.length
-    fl = mps.kind == K.FLUID
+    fl = mps.kind == FLUID
     x, z = mps.pos[fl, 0], mps.pos[fl, 1]
     mps.vel[fl, 0] = -(g * a * k / om) * C(z) * np.sin(k * x)
     mps.vel[fl, 1] = (g * a * k / om) * S(z) * np.cos(k * x)
@@ -171,7 +149,7 @@ def run(length: float, t_end: float = 3.0, a: float = 0.015, dp: float | None = 
         out["rel_near"][n] = float(np.mean(mps.ndens[low]) / mps.n0 - 1.0)
         if not full_depth:   # the row's estimator applied to the exact head at the particles
             from solvers.mps.matching import fluid_head
-            flm = mps.kind == K.FLUID
+            flm = mps.kind == FLUID
             pf = mps.pos[flm]
             qx = g * a * C(pf[:, 1]) * np.cos(k * pf[:, 0]) * np.sin(om * mps.time)
             prow = mps.pos[mps.match_idx]
@@ -215,8 +193,6 @@ def kinematic_density(length: float, dp: float | None = None, overrides: dict | 
     layers above it) projected on cos(k x), divided by the vertical strain at the row
     eps = d zeta/dz (-d) = a k C(-d) / tanh(k h) (the kinematic deviation the PPE's density
     term sees; cases/wave_channel/README.md, "The hybrid")."""
-    from solvers.mps import _kernels as K
-
     mps, _, h = build(length, dp, overrides)
     mps.initialize(0.0)
     s = mps.settings
@@ -225,7 +201,7 @@ def kinematic_density(length: float, dp: float | None = None, overrides: dict | 
     amp = g * a * k / om**2
     pos0 = mps.pos.copy()
     pos = pos0.copy()
-    fl = mps.kind == K.FLUID
+    fl = mps.kind == FLUID
     pos[fl, 0] -= amp * C(pos0[fl, 1]) * np.sin(k * pos0[fl, 0])
     pos[fl, 1] += amp * S(pos0[fl, 1]) * np.cos(k * pos0[fl, 0])
     mem = mps.match_members
@@ -233,10 +209,7 @@ def kinematic_density(length: float, dp: float | None = None, overrides: dict | 
     if lagrangian:
         pos[mem, 0] -= amp * C(z_eval) * np.sin(k * pos0[mem, 0])
     pos[mem, 1] += amp * S(z_eval) * np.cos(k * pos0[mem, 0])
-    mps.pos = pos
-    mps._refresh_neighbours(force=True)
-    mps._split_neighbours()
-    rel = K.number_density(mps.pos, *mps._nl_n, mps.re_n, 0) / mps.n0 - 1.0
+    rel = number_density(pos, mps.kind != GHOST, mps.re_n) / mps.n0 - 1.0
     lay = np.rint((pos0[:, 1] + d) / s.dp).astype(int)
     inner = (pos0[:, 0] > 2 * s.dp) & (pos0[:, 0] < length - 2 * s.dp)
     row = np.zeros(pos.shape[0], dtype=bool)
@@ -246,6 +219,22 @@ def kinematic_density(length: float, dp: float | None = None, overrides: dict | 
         sel = inner & ((lay == j) & fl if j else row)
         out[j] = 2.0 / sel.sum() * (np.cos(k * pos0[sel, 0]) @ rel[sel])
     return out / (a * k * C(-d) / np.tanh(k * h))
+
+
+def number_density(pos: np.ndarray, active: np.ndarray, re: float) -> np.ndarray:
+    """Number density ``n_i = sum_j (re / r_ij - 1)`` over the active particles j within re of
+    particle i (Koshizuka & Oka 1996, eq. 4; the solver's kernel 0), for every particle i
+    (0 where i is not active)."""
+    from scipy.spatial import cKDTree
+
+    idx = np.flatnonzero(active)
+    pairs = cKDTree(pos[idx]).query_pairs(re, output_type="ndarray")
+    r = np.hypot(*(pos[idx[pairs[:, 0]]] - pos[idx[pairs[:, 1]]]).T)
+    w = np.where(r > 0, re / np.maximum(r, 1e-300) - 1.0, 0.0)
+    out = np.zeros(pos.shape[0])
+    np.add.at(out, idx[pairs[:, 0]], w)
+    np.add.at(out, idx[pairs[:, 1]], w)
+    return out
 
 
 def _fit(t: np.ndarray, y: np.ndarray, om: float, t0: float, om_free: float | None = None):
@@ -324,6 +313,20 @@ def coupled_k(om: float, h: float, d: float, ratio: complex, k0: float,
     return complex(newton(f, complex(k0), tol=1e-12, maxiter=200))
 
 
+def check(quick: bool, plots: Path) -> Outcome:
+    """The 1.5 m standing wave over 6 s (quick: 2 s, with the looser bounds of the 2 s test
+    in tests/verification/test_hybrid_mps_layer.py: the fit over 2 s moves by +-5 %)."""
+    t_end = 2.0 if quick else 6.0
+    res = report(run(1.5, t_end, a=0.015, verbose=False), 0.25)
+    (eta, eta_ph), (head, head_ph) = res["eta"], res["q+ke"]
+    out = {"surface amplitude / exact; phase": f"{eta:.3f}; {eta_ph:+.1f} deg",
+           "head at the row / exact; phase": f"{head:.3f}; {head_ph:+.1f} deg"}
+    if quick:
+        ok = abs(eta - 1) < 0.10 and abs(eta_ph) < 12 and 0.85 < head < 1.3
+    else:
+        ok = 0.97 < head < 1.08 and abs(head_ph) < 10
+    return Outcome(out, ok, note=f"demo_mps.toml's layer, dp 20 mm, {t_end:g} s")
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--length", type=float, nargs="+", default=[1.5], help="tank length = "
@@ -332,12 +335,8 @@ def main(argv=None) -> int:
     ap.add_argument("--amplitude", type=float, default=0.015)
     ap.add_argument("--dp", type=float, default=None)
     ap.add_argument("--t-fit", type=float, default=0.25)
-    ap.add_argument("--row-ux", action="store_true", help="give the row particles the exact "
-                    "u_x as their velocity (their positions still move vertically only)")
     ap.add_argument("--dt", type=float, default=None, help="coupling step (default: the "
                     "case's); the row's u_z is held over it, as in the hybrid")
-    ap.add_argument("--dummy-acc", action="store_true", help="experiment: the dummies "
-                    "under the row take p_row + rho (g + a_row) (z_row - z_dummy)")
     ap.add_argument("--full-depth", action="store_true", help="the same wave in MPS over "
                     "the full depth h on a fixed bottom (no row): the MPS's own head profile")
     ap.add_argument("--set", nargs="*", default=[], help="MPS settings overrides key=value")
@@ -360,8 +359,8 @@ def main(argv=None) -> int:
                       "(0 = row): " + " ".join(f"{v:+.3f}" for v in rel))
         return 0
     for L in args.length:
-        r = run(L, args.t_end, args.amplitude, args.dp, args.row_ux, ov,
-                full_depth=args.full_depth, dt=args.dt, dummy_acc=args.dummy_acc)
+        r = run(L, args.t_end, args.amplitude, args.dp, ov,
+                full_depth=args.full_depth, dt=args.dt)
         half = r["t"] >= 0.5 * r["t"][-1]
         print(f"  mean n/n0 - 1 of the three lowest fluid layers over the second half: "
               f"{100 * np.mean(r['rel_near'][half]):+.2f} %")

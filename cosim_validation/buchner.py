@@ -19,7 +19,7 @@ them), and of Lobovsky et al.'s (2014) experiment at P1's height at half scale
 the part of it faster than 0.1 in t* (noise). ``--heights`` adds probes at other heights on
 the wall.
 
-    OMP_NUM_THREADS=1 python cases/dam_break/buchner.py --dp 0.01 --formulation lownoise plain
+    OMP_NUM_THREADS=1 python -m cosim_validation.buchner --dp 0.01 --formulation lownoise plain
 """
 
 from __future__ import annotations
@@ -27,15 +27,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))   # this checkout's solvers/
-from common import (  # noqa: E402
+from cosim import SolverDiverged
+from cosim.validate import Outcome
+from cosim_validation import pyplot
+from cosim_validation.dam_break import (
     DECOURCY,
     ZP,
     G,
@@ -47,9 +47,7 @@ from common import (  # noqa: E402
     next_substep,
     read_csv,
 )
-
-from cosim import SolverDiverged  # noqa: E402
-from solvers.mps import MPSSolver  # noqa: E402
+from solvers.mps import MPSSolver
 
 
 def figures(ts: np.ndarray, ps: np.ndarray) -> dict:
@@ -129,6 +127,50 @@ def wall_pressure(m: MPSSolver) -> float:
     sel = (m.kind == 1) & (m.pos[:, 0] > L) & (np.abs(m.pos[:, 1] - (-H + ZP)) < m.re_n)
     return float(m.p[sel].mean()) if np.any(sel) else 0.0
 
+
+SETTINGS = {"wall_slip": True, "shifting": 0.01}   # the settings docs/validation.md quotes
+
+
+def check(quick: bool, plots: Path) -> Outcome:
+    """Low-noise MPS with ``SETTINGS`` at dp 20 and 10 mm (quick: 20 mm) against De Courcy et
+    al. at P1 and 0.06 m, with the bounds of tests/verification/test_mps_buchner.py."""
+    dps = (0.02,) if quick else (0.02, 0.01)
+    low = min(DECOURCY)
+    refs = {ZP: figures(*decourcy_wall_series()), low: figures(*decourcy_wall_series(low))}
+    out, ok, runs = {}, True, []
+    for dp in dps:
+        r = run(dp, "lownoise", extra=SETTINGS, heights=(low,))
+        runs.append((dp, r))
+        bound = 0.10 if dp > 0.015 else 0.05
+        for z, f in ((ZP, r), (low, figures(r["ts"], r["at"][low]))):
+            ref = refs[z]
+            dpl, dim = f["plateau"] / ref["plateau"] - 1, f["impulse"] / ref["impulse"] - 1
+            out[f"dp {1e3 * dp:g} mm, {z} m: plateau; impulse (vs De Courcy et al.)"] = (
+                f"{f['plateau']:.3f} ({100 * dpl:+.1f} %); {f['impulse']:.3f} "
+                f"({100 * dim:+.1f} %)")
+            ok &= abs(dpl) <= bound and abs(dim) <= bound
+    exp = read_csv("buchner_2002_dambreak_P1.csv")
+    e = figures(exp[:, 0], exp[:, 1])
+    out["Buchner (2002) at P1: plateau; impulse"] = f"{e['plateau']:.3f}; {e['impulse']:.3f}"
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharex=True)
+    axes[0].plot(exp[:, 0], exp[:, 1], "ko", ms=2, label="Buchner 2002")
+    axes[0].plot(*decourcy_wall_series(), "r-", lw=2, label="De Courcy et al. 2024")
+    axes[1].plot(*decourcy_wall_series(low), "r-", lw=2, label="De Courcy et al. 2024")
+    for dp, r in runs:
+        axes[0].plot(r["ts"], np.nan_to_num(r["ps"]), lw=0.8, label=f"MPS dp {1e3 * dp:g} mm")
+        axes[1].plot(r["ts"], r["at"][low], lw=0.8, label=f"MPS dp {1e3 * dp:g} mm")
+    for ax, title in zip(axes, (f"P1, {ZP} m", f"{low} m"), strict=True):
+        ax.set_xlim(2.0, 5.6)
+        ax.set_xlabel("t (g/H)^0.5")
+        ax.set_title(title)
+        ax.legend(fontsize=8)
+    axes[0].set_ylabel("p / (rho g H)")
+    fig.tight_layout()
+    png = plots / "mps-buchner.png"
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+    return Outcome(out, ok, png, note="H = 0.6 m, lownoise, wall_slip, shifting 0.01")
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

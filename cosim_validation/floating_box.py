@@ -1,21 +1,23 @@
-"""Shared helpers of the floating-box scripts: read a case file's MPS table, run the solver
-directly from Python and collect the body's series."""
+"""Shared helpers of the floating-box validations: read a case file's MPS table, run the
+solver directly from Python and collect the body's series.
+
+The runs step the MPS solver here rather than through :class:`cosim.run.Runner`: they read
+the free-surface level at chosen columns after every output interval (``level_x``), which
+the run file does not record."""
 
 from __future__ import annotations
 
 import copy
-import sys
 import time
 import tomllib
-from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parents[1]))   # this checkout's cosim/ and solvers/ first
+from cosim.config import build_settings
+from cosim_validation import CASES
+from solvers.mps import MPSSolver, Settings
 
-from cosim.config import build_settings  # noqa: E402
-from solvers.mps import MPSSolver, Settings  # noqa: E402
+HERE = CASES / "floating_box"
 
 RHO, G = 1000.0, 9.81
 
@@ -84,14 +86,3 @@ def run(tab: dict, t_end: float, every: float = 0.02, verbose: bool = False,
     out["inertia"] = m.body.inertia
     out["solver"] = m
     return out
-
-
-OUT = HERE / "out"
-
-
-def save(path: Path, res: dict) -> None:
-    """Store the series of a run (not the solver) as .npz under out/ for plot.py."""
-    path = OUT / Path(path).name
-    path.parent.mkdir(exist_ok=True)
-    keep = {k: v for k, v in res.items() if isinstance(v, np.ndarray)}
-    np.savez(path, **keep)

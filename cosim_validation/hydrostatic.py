@@ -4,25 +4,23 @@ Default case: 0.5 m deep, dp = 10 mm, 2 s. A good run has a pressure RMS error w
 rho g H over the fluid, the free surface within 0.5 dp of its start and, after 0.5 s, no
 interior particle flagged as free surface.
 
-Run from the worktree root::
+Run from the repository root::
 
-    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python cases/hydrostatic/run.py --dp 0.01 --t-end 2
+    OMP_NUM_THREADS=1 python -m cosim_validation.hydrostatic --dp 0.01 --t-end 2
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))   # this checkout's solvers/
-
-from cosim.config import build_settings  # noqa: E402
-from solvers.mps import MPSSolver, Settings  # noqa: E402
+from cosim.config import build_settings
+from cosim.validate import Outcome
+from solvers.mps import MPSSolver, Settings
 
 
 def run(dp: float = 0.01, t_end: float = 2.0, formulation: str = "lownoise",
@@ -81,6 +79,28 @@ def run(dp: float = 0.01, t_end: float = 2.0, formulation: str = "lownoise",
     res["wall"] = time.perf_counter() - t0
     res["steps"] = m.step_count
     return res
+
+
+def check(quick: bool, plots: Path) -> Outcome:
+    """The default formulation at dp 10 mm over 2 s (quick: 1 s) against the targets of the
+    module docstring; the full version also runs ``plain`` beside it (no bound)."""
+    t_end = 1.0 if quick else 2.0
+    r = run(0.01, t_end)
+    figures = {
+        f"lownoise: pressure RMS error at {t_end:g} s; worst for t >= 0.5 s":
+            f"{100 * r['rms_final']:.2f} %; {100 * r['rms_max_late']:.2f} % of rho g H",
+        "lownoise: mean surface shift (max over time)": f"{r['surface_shift']:.3f} dp",
+        "lownoise: interior particles flagged, t >= 0.5 s": str(r["misflagged"]),
+        "lownoise: max / RMS fluid speed": f"{1e3 * r['u_max']:.1f} / "
+                                           f"{1e3 * r['u_rms_max']:.1f} mm/s",
+    }
+    if not quick:
+        q = run(0.01, t_end, "plain")
+        figures["plain: pressure RMS error; worst for t >= 0.5 s; flagged"] = (
+            f"{100 * q['rms_final']:.2f} %; {100 * q['rms_max_late']:.2f} %; {q['misflagged']}")
+    ok = r["rms_final"] <= 0.02 and r["surface_shift"] <= 0.5 and r["misflagged"] == 0
+    return Outcome(figures, ok, note=f"H = 0.5 m, dp 10 mm, {r['n_fluid']} fluid particles, "
+                   f"{t_end:g} s")
 
 
 def main() -> None:

@@ -5,9 +5,9 @@ Buchner's (2002) and Lobovsky et al.'s (2014) experiments and De Courcy et al.'s
 incompressible delta-SPH at H/dp = 400; at 0.06 m (0.1 H) the MPS runs and De Courcy et al.
 Grey bands mark the plateau window [3.5, 5].
 
-    OMP_NUM_THREADS=1 python cases/dam_break/buchner.py --dp 0.01 --formulation lownoise \
+    OMP_NUM_THREADS=1 python -m cosim_validation.buchner --dp 0.01 --formulation lownoise \
         --set '{"wall_slip": true, "shifting": 0.01}' --save b10
-    python cases/dam_break/buchner_plot.py b10_lownoise.npz -o buchner_p1.png
+    python -m cosim_validation.buchner_plot b10_lownoise.npz -o buchner_p1.png
 """
 
 from __future__ import annotations
@@ -18,8 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import DECOURCY, decourcy_wall_series, lobovsky_wall_series, read_csv  # noqa: E402
+from cosim_validation.dam_break import (
+    DECOURCY,
+    decourcy_wall_series,
+    lobovsky_wall_series,
+    read_csv,
+)
 
 
 def running_mean(ts: np.ndarray, ps: np.ndarray, width: float = 0.05) -> np.ndarray:

@@ -2,9 +2,10 @@
 
 The impact phase of the Buchner dam break in isolation. A layer h deep moving at U along the
 floor reaches the right wall and turns up it; after the start-up the flow at the corner is
-steady, and its wall pressure is known exactly (``common.corner_wall_pressure``: the speed
-q U on the wall at height z follows from ``z = (4h/pi) (artanh q + arctan q)``, and
-p = (1 - q^2) rho U^2 / 2; the wall force is the layer's momentum flux rho U^2 h).
+steady, and its wall pressure is known exactly
+(``cosim_validation.dam_break.corner_wall_pressure``: the speed q U on the wall at height z
+follows from ``z = (4h/pi) (artanh q + arctan q)``, and p = (1 - q^2) rho U^2 / 2; the wall
+force is the layer's momentum flux rho U^2 h).
 
 Set-up: h = 0.1 m, U = 1 m/s, g = 0, the layer 1.55 m long with its front 0.05 m from the wall
 of a tank 1.6 m long; the wall stands 8 m high (the jet rises freely). The pressure of the
@@ -17,7 +18,7 @@ force over rho U^2 h, p at z = 0, h, 2h, 3h, and the share of the jet's core (z 
 4h], less than 0.6 h from the wall) flagged as free surface (a sound jet has none; a torn one
 many).
 
-    OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python cases/dam_break/corner_flow.py \\
+    OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python -m cosim_validation.corner_flow \\
         --across 10 20 40 --set '{"wall_slip": true, "shifting": 0.01}'
 """
 
@@ -26,19 +27,16 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))   # this checkout's solvers/
-from common import corner_wall_pressure, next_substep  # noqa: E402
-
-from cosim.config import build_settings  # noqa: E402
-from solvers.mps import MPSSolver, Settings  # noqa: E402
-from solvers.mps import _kernels as K  # noqa: E402
+from cosim.config import build_settings
+from cosim.validate import Outcome
+from cosim_validation import pyplot
+from cosim_validation.dam_break import corner_wall_pressure, next_substep
+from solvers.mps import FLUID, WALL, MPSSolver, Settings
 
 RHO = 1000.0
 
@@ -54,9 +52,9 @@ def run(n_across: int, extra: dict | None = None, h: float = 0.1, speed: float =
                       "wall_height": 8.0}}
     m = MPSSolver(build_settings(Settings, {**table, **(extra or {})}))
     m.initialize(0.0)
-    fl = np.flatnonzero(m.kind == K.FLUID)   # the particles are never reordered
+    fl = np.flatnonzero(m.kind == FLUID)   # the particles are never reordered
     m.vel[fl, 0] = speed
-    wall = np.flatnonzero((m.kind == K.WALL) & (m.pos[:, 0] > length) & (m.pos[:, 1] > -h))
+    wall = np.flatnonzero((m.kind == WALL) & (m.pos[:, 0] > length) & (m.pos[:, 1] > -h))
     wall = wall[np.argsort(m.pos[wall, 1])]
     z = m.pos[wall, 1] + h
     acc = np.zeros(z.size)
@@ -89,6 +87,36 @@ def run(n_across: int, extra: dict | None = None, h: float = 0.1, speed: float =
         "jet_flagged": float(np.mean(flagged)) if flagged else float("nan"),
     }
 
+
+SETTINGS = {"wall_slip": True, "shifting": 0.05, "shifting_scale": "displacement"}
+
+
+def check(quick: bool, plots: Path) -> Outcome:
+    """``SETTINGS`` at 10 and 20 across (quick: 10) with the bounds of
+    tests/verification/test_mps_corner_flow.py."""
+    across = (10,) if quick else (10, 20)
+    res = [run(n, SETTINGS) for n in across]
+    out, ok = {}, True
+    for n, r in zip(across, res, strict=True):
+        out[f"{n} across: RMS error of p/(rho U^2/2); force/(rho U^2 h); jet core flagged"] = (
+            f"{r['rms']:.3f}; {r['force']:.3f}; {100 * r['jet_flagged']:.1f} %")
+        ok &= (r["rms"] <= (0.06 if n == 10 else 0.03) and abs(r["force"] - 1) <= 0.06
+               and r["jet_flagged"] < 0.02)
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(4.5, 4.5))
+    z = np.linspace(0, 4, 200)
+    ax.plot(corner_wall_pressure(z, 1.0), z, "k-", label="exact")
+    for n, r in zip(across, res, strict=True):
+        ax.plot(r["p"], r["z"] / 0.1, ".", ms=3, label=f"MPS, {n} across")
+    ax.set_ylim(0, 4)
+    ax.set_xlabel("p / (rho U^2 / 2)")
+    ax.set_ylabel("z / h")
+    ax.legend()
+    fig.tight_layout()
+    png = plots / "mps-corner-flow.png"
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+    return Outcome(out, ok, png, note="h = 0.1 m, U = 1 m/s, g = 0; mean over 5.5-13.5 h/U")
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -4,13 +4,13 @@ A particle run of this channel is chaotic: nudging the fluid's start by 1e-6 dp 
 free-surface RMS difference at t = 3 s by 1.5-1.7 points of the wave height. So
 one run is one draw, and two settings can only be told apart by the means of several. This
 runs ``cases/wave_channel/demo_mps.toml`` (MPS above z = -0.15 m, dp 20 mm, linear BEM below;
-``--full-depth``: MPS over the whole depth, as ``benchmark.py``) with the MPS's ``jitter`` and
+``--full-depth``: MPS over the whole depth, as ``hybrid_speed.py``) with the MPS's ``jitter`` and
 ``seed`` 1..N, and prints each run's RMS difference from the reference over x in [0.5, 1.5] m
 (as tests/verification/test_hybrid_mps_channel.py measures it, in % of the reference's wave
 height there), then the mean, its standard error and the range.
 
-    OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python cases/wave_channel/ensemble.py --seeds 8
-    OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python cases/wave_channel/ensemble.py --seeds 8 \\
+    OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python -m cosim_validation.ensemble --seeds 8
+    OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python -m cosim_validation.ensemble --seeds 8 \\
         --set '{"shifting": 0.05, "shifting_scale": "displacement"}'
 """
 
@@ -24,28 +24,22 @@ from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-from analyse import fnbem_profile  # noqa: E402
-from benchmark import full_depth_variant, run  # noqa: E402
+from cosim.case import case_from_dict
+from cosim.errors import CosimError
+from cosim.validate import Outcome
+from cosim_validation import CASES, run_case
+from cosim_validation.hybrid_speed import full_depth_variant
+from cosim_validation.wave_channel import fnbem_profile
 
-from cosim.case import case_from_dict  # noqa: E402
-from cosim.errors import CosimError  # noqa: E402
-
-ROOT = HERE.parents[1]
 T_END = 3.0
 XS = np.arange(0.5, 1.5, 0.01)
 
 
 def reference_profile() -> np.ndarray:
     """The fully nonlinear BEM channel's free surface at T_END over XS."""
-    data = tomllib.loads((ROOT / "cases" / "fnbem_channel" / "case.toml").read_text())
+    data = tomllib.loads((CASES / "fnbem_channel" / "case.toml").read_text())
     data["case"]["t_end"] = T_END
-    case = case_from_dict(data, "fnbem_channel")
-    cpl = case.build()
-    cpl.initialize(0.0)
-    for _ in range(case.case.n_steps):
-        cpl.advance(case.case.dt)
+    cpl = run_case(data, "fnbem_channel")
     return fnbem_profile(cpl.solvers["reference"].snapshot(), XS)
 
 
@@ -61,7 +55,7 @@ def merge(table: dict, settings: dict) -> None:
 
 def member_case(seed: int, jitter: float, settings: dict, full_depth: bool) -> dict:
     """The case (a dict) of one ensemble member."""
-    data = tomllib.loads((HERE / "demo_mps.toml").read_text())
+    data = tomllib.loads((CASES / "wave_channel" / "demo_mps.toml").read_text())
     data["case"]["t_end"] = T_END
     if full_depth:
         data = full_depth_variant(data)
@@ -71,12 +65,26 @@ def member_case(seed: int, jitter: float, settings: dict, full_depth: bool) -> d
 
 def member(seed: int, jitter: float, settings: dict, full_depth: bool, ref: np.ndarray) -> float:
     """RMS difference (fraction of the reference's wave height) of one ensemble member."""
-    _, eta, status, _ = run(member_case(seed, jitter, settings, full_depth), XS)
-    if status != "finished":
-        raise RuntimeError(f"seed {seed}: {status}")
+    up = run_case(member_case(seed, jitter, settings, full_depth), f"seed {seed}").solvers["upper"]
+    eta = np.array([up.surface_elevation(x) for x in XS])
     ok = np.isfinite(eta)
     return float(np.sqrt(np.mean((eta[ok] - ref[ok]) ** 2)) / (ref.max() - ref.min()))
 
+
+def check(quick: bool, plots: Path) -> Outcome:
+    """Six seeds of the hybrid and of the MPS over the full depth (about 7 min each
+    ensemble); the hybrid's mean within 3 points of the full-depth mean."""
+    ref = reference_profile()
+    means = {}
+    out = {}
+    for full in (False, True):
+        r = 100 * np.array([member(s, 1e-6, {}, full, ref) for s in range(1, 7)])
+        means[full] = r.mean()
+        out[f"{'MPS over the full depth' if full else 'hybrid'}: mean +- standard error; "
+            "range"] = (f"{r.mean():.2f} +- {r.std(ddof=1) / np.sqrt(r.size):.2f} %; "
+                        f"{r.min():.2f}-{r.max():.2f} %")
+    return Outcome(out, abs(means[False] - means[True]) <= 3.0,
+                   note="demo_mps.toml, 6 seeds of jitter 1e-6 dp, RMS at t = 3 s")
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

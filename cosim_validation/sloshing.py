@@ -3,24 +3,22 @@ oscillation (of the fluid's horizontal centre of mass, dominated by mode 1) agai
 theory ``omega_1^2 = g k_1 tanh(k_1 h)``, ``k_1 = pi / L`` (cosim.waves.sloshing_frequency).
 Like the seed paper's Fig. 1 (shallow water in a swayed tank).
 
-    OMP_NUM_THREADS=1 python cases/sloshing/run.py --dp 0.01
+    OMP_NUM_THREADS=1 python -m cosim_validation.sloshing --dp 0.01
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))   # this checkout's solvers/
-
-from cosim.config import build_settings  # noqa: E402
-from cosim.waves import sloshing_frequency, zero_crossings  # noqa: E402
-from solvers.mps import MPSSolver, Settings  # noqa: E402
+from cosim.config import build_settings
+from cosim.validate import Outcome
+from cosim.waves import sloshing_frequency, zero_crossings
+from solvers.mps import MPSSolver, Settings
 
 
 def run(dp: float = 0.01, length: float = 1.0, h: float = 0.15, amplitude: float = 0.005,
@@ -48,6 +46,14 @@ def run(dp: float = 0.01, length: float = 1.0, h: float = 0.15, amplitude: float
             "amp": float(np.abs(eta[free] - eta[free].mean()).max()),
             "wall": time.perf_counter() - t0,
             "steps": m.step_count, "n_fluid": m.n_fluid0}
+
+
+def check(quick: bool, plots: Path) -> Outcome:
+    """dp 20 mm (the figure docs/validation.md quotes), quick and full alike."""
+    r = run(0.02)
+    return Outcome({"free period of the centre of mass; linear theory": (
+        f"{r['T_mps']:.4f} s; {r['T_theory']:.4f} s ({100 * r['err']:+.2f} %)")},
+        abs(r["err"]) <= 0.02, note=f"L = 1 m, h = 0.15 m, dp 20 mm, {r['n_fluid']} fluid")
 
 
 def main() -> None:

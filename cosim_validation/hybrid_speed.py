@@ -1,7 +1,7 @@
 """Hybrid (MPS above z = -d, linear BEM below) against MPS over the full depth, same dp:
 wall-time ratio and free-surface RMS difference.
 
-    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python cases/wave_channel/benchmark.py \\
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python -m cosim_validation.hybrid_speed \\
         [--case cases/wave_channel/case_b_coarse.toml] [--t-end 2] [--threads N]
 
 The full-depth run is the same case file with the MPS tank 0.5 m deep on a fixed bottom and no
@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from cosim.case import case_from_dict
+from cosim.validate import Outcome
+from cosim_validation import CASES
 
 
 def full_depth_variant(hybrid: dict) -> dict:
@@ -41,6 +43,8 @@ def full_depth_variant(hybrid: dict) -> dict:
 def run(data: dict, xs: np.ndarray) -> tuple[float, np.ndarray, str, str]:
     """Wall time, surface profile at xs, status, and a line of the particle solver's sub-steps,
     particles and CPU time per sub-step by stage."""
+    # Stepped here rather than by cosim.run.Runner: the wall time is the figure, and the
+    # Runner's records and checkpoints would add their I/O to it.
     case = case_from_dict(data, "benchmark")
     cpl = case.build()
     cpl.initialize(0.0)
@@ -59,6 +63,22 @@ def run(data: dict, xs: np.ndarray) -> tuple[float, np.ndarray, str, str]:
               f"CPU ms per sub-step: {stages}")
     return wall, np.array([up.surface_elevation(x) for x in xs]), status, detail
 
+
+def check(quick: bool, plots: Path) -> Outcome:
+    """Case (b) at dp 5 mm, 2 s, on the threads numba has: hybrid against the MPS over the
+    full depth (wall-time ratio; no bound)."""
+    hyb = tomllib.loads((CASES / "wave_channel" / "case_b.toml").read_text())
+    hyb["case"]["t_end"] = 2.0
+    xs = np.arange(0.3, 3.4, 0.01)
+    w_full, e_full, _, _ = run(full_depth_variant(hyb), xs)
+    w_hyb, e_hyb, _, _ = run(hyb, xs)
+    ok = np.isfinite(e_full) & np.isfinite(e_hyb)
+    rms = float(np.sqrt(np.mean((e_hyb[ok] - e_full[ok]) ** 2)))
+    height = float(np.nanmax(e_full) - np.nanmin(e_full))
+    return Outcome({"wall time full depth / hybrid; ratio": f"{w_full:.0f} / {w_hyb:.0f} s; "
+                    f"{w_full / w_hyb:.2f}", "surface RMS difference at 2 s":
+                    f"{100 * rms / height:.1f} % of the height"}, None,
+                   note="case_b.toml, dp 5 mm, 2 s")
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
