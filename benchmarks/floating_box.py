@@ -46,7 +46,6 @@ for _k in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_
     os.environ[_k] = str(_N)
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))   # this checkout's cosim/ and solvers/ first
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402

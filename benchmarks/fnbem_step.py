@@ -13,12 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
-from pathlib import Path
-
-# run from a checkout (a worktree) without relying on which copy is installed
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_k, "1")

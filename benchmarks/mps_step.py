@@ -19,15 +19,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
-from pathlib import Path
 
-# one BLAS thread unless told otherwise (oversubscribed BLAS made CG 15x slower here), and
-# this checkout's solvers/ whichever copy is installed
+# one BLAS thread unless told otherwise (oversubscribed BLAS made CG 15x slower here)
 for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_k, "1")
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402

@@ -325,7 +325,7 @@ class Restore(Transfer):
     exact problem, so a small static bias of the particle head makes it grow (the slow mode,
     cases/wave_channel/README.md, "Session 2"); a term c zeta in the head restores it, but at
     the wave's frequency it also lengthens the coupled wave (by 2.5 % at c = 1 m/s^2 for the
-    seed paper's case (b), the two-layer model of ``cases/wave_channel/mps_layer.py``). Where
+    seed paper's case (b), the two-layer model of ``cosim_validation/mps_layer.py``). Where
     the bias is largest (under a plunger) c can be kept high and elsewhere low. Measured from
     the rest level (not from z = 0, as a ``combine`` coefficient on z would), so that a c
     that varies along x adds no head where the row is at rest."""

@@ -103,7 +103,7 @@ def main(argv=None) -> int:
     try:   # a bad --set key or value: say which, before any run, no traceback
         case_from_dict(member_case(1, a.jitter, settings, a.full_depth), "ensemble").build()
     except CosimError as exc:
-        print(f"ensemble.py: --set {a.set}: {exc}", file=sys.stderr)
+        print(f"cosim_validation.ensemble: --set {a.set}: {exc}", file=sys.stderr)
         return 2
     ref = reference_profile()
     rms = []

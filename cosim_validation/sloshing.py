@@ -49,11 +49,12 @@ def run(dp: float = 0.01, length: float = 1.0, h: float = 0.15, amplitude: float
 
 
 def check(quick: bool, plots: Path) -> Outcome:
-    """dp 20 mm (the figure docs/validation.md quotes), quick and full alike."""
-    r = run(0.02)
+    """dp 10 mm, quick and full alike (at 20 mm the 0.15 m depth is not a whole number of
+    spacings, which the solver rejects)."""
+    r = run(0.01)
     return Outcome({"free period of the centre of mass; linear theory": (
         f"{r['T_mps']:.4f} s; {r['T_theory']:.4f} s ({100 * r['err']:+.2f} %)")},
-        abs(r["err"]) <= 0.02, note=f"L = 1 m, h = 0.15 m, dp 20 mm, {r['n_fluid']} fluid")
+        abs(r["err"]) <= 0.02, note=f"L = 1 m, h = 0.15 m, dp 10 mm, {r['n_fluid']} fluid")
 
 
 def main() -> None:

@@ -21,8 +21,6 @@ import typing
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
 
 SETTINGS = {
     "mps": ("solvers.mps", "Settings"),
