@@ -5,6 +5,9 @@ phi = cos(k x) on the matching line with k = m pi / L (m = 1..8) is an exact mod
 The mode with the shared channel's wavelength (T = 1 s, h = 0.5 m: 1.42 m, m ~ 7) is included.
 
     python -m cosim_validation.bem_lower
+
+It drives the solver itself rather than run a case file through ``cosim.run.Runner``: it sets
+exact Dirichlet data on the matching line before each step, which a case file cannot state.
 """
 
 from __future__ import annotations

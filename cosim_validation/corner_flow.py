@@ -20,6 +20,10 @@ many).
 
     OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python -m cosim_validation.corner_flow \\
         --across 10 20 40 --set '{"wall_slip": true, "shifting": 0.01}'
+
+It drives the solver itself rather than run a case file through ``cosim.run.Runner``: it reads
+the wall particles' pressure and the jet's flags after every sub-step, which a run file does
+not hold.
 """
 
 from __future__ import annotations

@@ -7,6 +7,10 @@ interior particle flagged as free surface.
 Run from the repository root::
 
     OMP_NUM_THREADS=1 python -m cosim_validation.hydrostatic --dp 0.01 --t-end 2
+
+It drives the solver itself rather than run a case file through ``cosim.run.Runner``: it reads
+the pressure error over every fluid particle and the flags after every output interval, which a
+run file does not hold.
 """
 
 from __future__ import annotations

@@ -8,6 +8,10 @@ cluster of fluid particles linked by pairs closer than 2.1 dp (no lone spray dro
 dp/2; ``front_nearest`` is a second measure that agrees to within 0.6 %.
 
     OMP_NUM_THREADS=1 python -m cosim_validation.martin_moyce --across 20 30 40
+
+It drives the solver itself rather than run a case file through ``cosim.run.Runner``: it reads
+the front of the largest connected cluster after every output interval, which a run file does
+not hold.
 """
 
 from __future__ import annotations

@@ -21,6 +21,10 @@ printed: the amplitude ratio to the exact value and the phase (deg; + = leads th
 With the measured responses of eta and q the coupled problem's wavelength follows from the
 two-layer dispersion relation (``--model``: the ideal upper layer's head/velocity map scaled by
 the measured complex ratio, closed with the lower region's tanh(k (h - d)) / k).
+
+It drives the solver itself rather than run a case file through ``cosim.run.Runner``: it sets
+the row's exact velocity before every coupling step and reads per-layer projections after
+it (no BEM in the loop), which neither a case file nor a run file holds.
 """
 
 from __future__ import annotations

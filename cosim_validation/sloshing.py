@@ -4,6 +4,9 @@ theory ``omega_1^2 = g k_1 tanh(k_1 h)``, ``k_1 = pi / L`` (cosim.waves.sloshing
 Like the seed paper's Fig. 1 (shallow water in a swayed tank).
 
     OMP_NUM_THREADS=1 python -m cosim_validation.sloshing --dp 0.01
+
+It drives the solver itself rather than run a case file through ``cosim.run.Runner``: it reads
+the fluid's centre of mass every 0.01 s, which a run file does not hold.
 """
 
 from __future__ import annotations

@@ -6,6 +6,9 @@ of the solver can be overridden as JSON, e.g. ``--set '{"formulation": "plain"}'
 Run from the repository root::
 
     OMP_NUM_THREADS=1 python -m cosim_validation.still_water --dp 0.02 --width 0.3 --depth 0.3
+
+It drives the solver itself rather than run a case file through ``cosim.run.Runner``: it reads
+the speed of every fluid particle after every output interval, which a run file does not hold.
 """
 
 from __future__ import annotations

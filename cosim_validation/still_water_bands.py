@@ -8,6 +8,10 @@ the number of free-surface fluid particles. Run from the repository root::
 
     OMP_NUM_THREADS=1 python -m cosim_validation.still_water_bands --t-end 8 \\
         --set '{"dt_max": 0.0005}'
+
+It drives the solver itself rather than run a case file through ``cosim.run.Runner``: it reads
+the speed per depth band and the density error after every output interval, which a run file
+does not hold.
 """
 
 from __future__ import annotations
