@@ -157,9 +157,13 @@ def check(quick: bool, plots: Path) -> Outcome:
     axes[0].plot(exp[:, 0], exp[:, 1], "ko", ms=2, label="Buchner 2002")
     axes[0].plot(*decourcy_wall_series(), "r-", lw=2, label="De Courcy et al. 2024")
     axes[1].plot(*decourcy_wall_series(low), "r-", lw=2, label="De Courcy et al. 2024")
-    for dp, r in runs:
-        axes[0].plot(r["ts"], np.nan_to_num(r["ps"]), lw=0.8, label=f"MPS dp {1e3 * dp:g} mm")
-        axes[1].plot(r["ts"], r["at"][low], lw=0.8, label=f"MPS dp {1e3 * dp:g} mm")
+    from cosim_validation.buchner_plot import running_mean
+
+    for k, (dp, r) in enumerate(runs):
+        for ax, p in ((axes[0], np.nan_to_num(r["ps"])), (axes[1], r["at"][low])):
+            ax.plot(r["ts"], p, lw=0.5, color=f"C{k}", alpha=0.3)
+            ax.plot(r["ts"], running_mean(r["ts"], p), lw=1.5, color=f"C{k}",
+                    label=f"MPS dp {1e3 * dp:g} mm (0.05 running mean; thin: raw)")
     for ax, title in zip(axes, (f"P1, {ZP} m", f"{low} m"), strict=True):
         ax.set_xlim(2.0, 5.6)
         ax.set_xlabel("t (g/H)^0.5")

@@ -142,9 +142,10 @@ def run(across: int = 40, formulation: str = "lownoise", t_star_end: float = 3.2
 
 
 def check(quick: bool, plots: Path) -> Outcome:
-    """Low-noise MPS at 10 / 15 / 20 particles across (quick: 10) against the experiment and
-    Koshizuka & Oka's MPS, with the bounds of tests/verification/test_mps_dam_break.py."""
-    across = (10,) if quick else (10, 15, 20)
+    """Low-noise MPS at 10 / 15 / 20 particles across (and 40 in the full version) against the
+    experiment and Koshizuka & Oka's MPS, with the bounds of
+    tests/verification/test_mps_dam_break.py; the convergence from the first three."""
+    across = (10, 15, 20) if quick else (10, 15, 20, 40)
     res = [run(n) for n in across]
     figures, ok = {}, True
     for n, r in zip(across, res, strict=True):
@@ -153,10 +154,10 @@ def check(quick: bool, plots: Path) -> Outcome:
         ok &= r["err"] <= 0.20 and r["bias"] > 0.0
         if n >= 15:
             ok &= abs(r["err_ko_mps"]) <= 0.05
-    if len(res) == 3:
+    if len(res) >= 3:
         d0 = float(np.mean(np.abs(res[1]["Z_at_T"] - res[0]["Z_at_T"])))
         d1 = float(np.mean(np.abs(res[2]["Z_at_T"] - res[1]["Z_at_T"])))
-        p = observed_order(np.array([r["dp"] for r in res]), (d0, d1))
+        p = observed_order(np.array([r["dp"] for r in res[:3]]), (d0, d1))
         figures["mean |dZ| between successive resolutions; observed order"] = (
             f"{d0:.3f} -> {d1:.3f}; {p:.2f}")
         ok &= d1 < d0 and p > 0.5

@@ -76,3 +76,15 @@ def test_full_report_runs_the_checks_without_a_quick_version(tmp_path):
     rows = run_checks((_check("d", "passing", quick=False),), False, tmp_path,
                       log=lambda s: None)
     assert rows[0].outcome.figures == {"error": "0.2 %"}
+
+
+def test_the_index_loads_neither_numba_nor_the_scripts():
+    import subprocess
+    import sys
+
+    code = ("import sys, cosim.validate; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in "
+            "('numba', 'cosim_validation', 'solvers')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=ROOT)
+    assert out.stdout.strip() == "[]", out.stdout
