@@ -63,14 +63,14 @@ def test_fitted_head_is_exact_for_a_linear_dynamic_head_where_the_mean_is_biased
 def test_matching_interface_kinetic_head_of_a_uniform_stream():
     """``ke`` is |u|^2/2 of the fluid near each matching particle: zero at rest, exact for a
     uniform velocity (the weighted mean of a constant)."""
-    from solvers.mps import _kernels as K
+    from solvers.mps import FLUID
 
     s = build_settings(MPSSolver.Settings, {
         "dp": 0.02, "tank": {"length": 0.6, "depth": 0.15, "bottom": "matching"}})
     m = MPSSolver(s)
     m.initialize(0.0)
     np.testing.assert_array_equal(m.get_interface("matching")["ke"], 0.0)
-    m.vel[m.kind == K.FLUID] = (0.3, -0.1)
+    m.vel[m.kind == FLUID] = (0.3, -0.1)
     np.testing.assert_allclose(m.get_interface("matching")["ke"], 0.05, rtol=1e-12)
 
 

@@ -85,7 +85,7 @@ def test_density_term_left_out_exactly_where_the_row_is_counted():
     layers on the undisturbed lattice), nothing else."""
     import numpy as np
 
-    from solvers.mps import _kernels as K
+    from solvers.mps import FLUID
 
     mps, _, _ = mps_layer.build(1.5)
     mps.initialize(0.0)
@@ -93,7 +93,7 @@ def test_density_term_left_out_exactly_where_the_row_is_counted():
     d, dp = mps.settings.tank.depth, mps.settings.dp
     height = np.rint((mps.pos[near, 1] + d) / dp).astype(int)
     assert set(height.tolist()) == {0, 1, 2, 3}
-    fl = np.nonzero(mps.kind == K.FLUID)[0]
+    fl = np.nonzero(mps.kind == FLUID)[0]
     lowest = fl[np.rint((mps.pos[fl, 1] + d) / dp) <= 3]
     assert set(lowest.tolist()) <= set(near.tolist())
     assert set(mps.match_idx.tolist()) <= set(near.tolist())

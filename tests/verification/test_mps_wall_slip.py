@@ -25,8 +25,7 @@ acting or if the wall-normal part were dropped too (the layer would then sink in
 import numpy as np
 
 from cosim.config import build_settings
-from solvers.mps import MPSSolver, Settings
-from solvers.mps import _kernels as K
+from solvers.mps import FLUID, MPSSolver, Settings
 
 U, DP, DEPTH, T_END = 2.0, 0.01, 0.06, 0.2
 
@@ -37,7 +36,7 @@ def _slab(slip: bool) -> tuple[float, float, float, float]:
                                            "wall_height": 0.1}})
     m = MPSSolver(s)
     m.initialize(0.0)
-    fl = m.kind == K.FLUID
+    fl = m.kind == FLUID
     m.vel[fl, 0] = U
     rng = np.random.default_rng(1)
     m.pos[fl] += rng.uniform(-0.1, 0.1, size=(int(fl.sum()), 2)) * DP

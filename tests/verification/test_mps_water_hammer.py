@@ -23,8 +23,7 @@ rho c_s U at dt = 2e-4 s).
 import numpy as np
 
 from cosim.config import build_settings
-from solvers.mps import MPSSolver, Settings
-from solvers.mps import _kernels as K
+from solvers.mps import FLUID, MPSSolver, Settings
 
 RHO, U, C = 1000.0, 0.5, 10.0
 
@@ -35,7 +34,7 @@ def _wall_pressure(sound_speed: float, dt: float, t_end: float) -> np.ndarray:
         "tank": {"length": 0.3, "depth": 0.1, "water_x0": 0.1, "wall_height": 0.05}})
     m = MPSSolver(s)
     m.initialize(0.0)
-    m.vel[m.kind == K.FLUID, 0] = U
+    m.vel[m.kind == FLUID, 0] = U
     out = []
     for _ in range(int(round(t_end / dt))):
         m.advance(dt)
