@@ -242,6 +242,11 @@ def _verdict(r: Row) -> str:
     return {True: "pass", False: "FAIL", None: "reported"}[r.outcome.passed]
 
 
+def _cell(text: str) -> str:
+    """Text for a Markdown table cell (a '|' would end the cell)."""
+    return str(text).replace("|", "\\|")
+
+
 def write_report(rows: list[Row], path: Path, quick: bool, commit: str, date: str,
                  seconds: float) -> None:
     """Write the Markdown page of ``rows`` to ``path`` (plots linked relative to it)."""
@@ -266,7 +271,7 @@ def write_report(rows: list[Row], path: Path, quick: bool, commit: str, date: st
         "|---|---|---|",
     ]
     for r in rows:
-        lines.append(f"| [{r.check.name}](#{r.check.name}) | {_verdict(r)} | "
+        lines.append(f"| [{r.check.name}](#{r.check.name}) | {_cell(_verdict(r))} | "
                      f"{'' if r.skipped else f'{r.seconds:.0f} s'} |")
     for r in rows:
         c = r.check
@@ -282,7 +287,7 @@ def write_report(rows: list[Row], path: Path, quick: bool, commit: str, date: st
             if o.note:
                 lines.append(f"- Run: {o.note}")
             lines += ["", "| figure | value |", "|---|---|"]
-            lines += [f"| {k} | {v} |" for k, v in o.figures.items()]
+            lines += [f"| {_cell(k)} | {_cell(v)} |" for k, v in o.figures.items()]
             if o.plot is not None:
                 rel = os.path.relpath(o.plot, path.parent)
                 lines += ["", f"![{c.name}]({Path(rel).as_posix()})"]

@@ -158,7 +158,7 @@ def check(quick: bool, plots: Path) -> Outcome:
         d0 = float(np.mean(np.abs(res[1]["Z_at_T"] - res[0]["Z_at_T"])))
         d1 = float(np.mean(np.abs(res[2]["Z_at_T"] - res[1]["Z_at_T"])))
         p = observed_order(np.array([r["dp"] for r in res[:3]]), (d0, d1))
-        figures["mean |dZ| between successive resolutions; observed order"] = (
+        figures["mean difference of Z between successive resolutions; observed order"] = (
             f"{d0:.3f} -> {d1:.3f}; {p:.2f}")
         ok &= d1 < d0 and p > 0.5
     exp = read_csv("martin_moyce_1952_a2.25in.csv")

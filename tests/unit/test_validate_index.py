@@ -42,7 +42,7 @@ def passing(quick, plots):
 
 
 def failing(quick, plots):
-    return Outcome({"error": "7 %"}, False)
+    return Outcome({"mean |dZ|": "7 %"}, False)
 
 
 def broken(quick, plots):
@@ -68,6 +68,7 @@ def test_report_has_per_check_reference_figure_tolerance_result_and_command(tmp_
         assert f"- Tolerance: tolerance {name}" in text and f"`python -m x.{name}`" in text
     assert "| error | 0.5 % |" in text            # the quick version ran, not the full one
     assert "**FAIL**" in text and "ValueError: no such run" in text
+    assert "| mean \\|dZ\\| | 7 % |" in text       # a '|' in a figure does not end its cell
     assert "![a](report/p.png)" in text
     assert "- Result: **not run (no quick version)**" in text
 
