@@ -80,15 +80,6 @@ def corner_wall_pressure(z, h: float):
     return np.interp(np.asarray(z, dtype=float), zs, 1.0 / np.cosh(s) ** 2)
 
 
-def ritter(x, t: float, depth: float, g: float = G):
-    """Ritter's (1892) shallow-water dam break on a dry bed: depth and speed (m, m/s) at a
-    distance x from the dam (x > 0 downstream) at time t > 0 after the release of water
-    ``depth`` deep; zero ahead of the front x = 2 sqrt(g depth) t."""
-    c0 = math.sqrt(g * depth)
-    xi = np.clip(np.asarray(x, dtype=float) / t, -c0, 2.0 * c0)
-    return (2.0 * c0 - xi) ** 2 / (9.0 * g), 2.0 / 3.0 * (xi + c0)
-
-
 # De Courcy et al.'s (2024) computed wall pressure (incompressible delta-SPH, H/dp = 400) on
 # the right wall of this set-up, by height above the floor (m, for H = 0.6 m): 0.16 m is P1.
 DECOURCY = {0.16: "decourcy_2024_wall_0.267H.csv", 0.06: "decourcy_2024_wall_0.1H.csv"}
