@@ -1,7 +1,7 @@
 """Shared helpers of the dam-break validations: the reference CSV files, the Buchner set-up,
 equal sub-steps, and the exact corner flow.
 
-The dam-break scripts step the MPS solver themselves (``advance_to``, ``next_substep``) rather
+The dam-break scripts step the MPS solver themselves (``next_substep``) rather
 than run a case through :class:`cosim.run.Runner`: they read probes, fronts or the wall
 pressure after every sub-step or output interval, which the run file does not hold."""
 
@@ -58,12 +58,6 @@ def next_substep(m, t: float) -> float:
     sliver sub-step, whose pressure goes with 1/dt^2 and kicks the fluid."""
     left = t - m.time
     return left / math.ceil(left / m.max_stable_dt() - 1e-9)
-
-
-def advance_to(m, t: float) -> None:
-    """Advance the solver m to time t in equal sub-steps."""
-    while m.time < t - 1e-12:
-        m.advance(next_substep(m, t))
 
 
 def corner_wall_pressure(z, h: float):
