@@ -131,14 +131,14 @@ CHECKS: tuple[Check, ...] = (
           "cosim_validation.martin_moyce:check", True, "dam-break-front"),
     Check("mps-buchner", "MPS dam-break wall pressure at P1 (0.16 m) and 0.06 m",
           "De Courcy et al. (2024) delta-SPH at H/dp = 400; Buchner (2002) beside it",
-          "plateau and impulse within 10 % at dp 20 mm, 5 % at 10 mm",
+          "plateau and impulse within 10 % at dp 20 mm, 5 % at 10 and 5 mm",
           "python -m cosim_validation.buchner --dp 0.01 --formulation lownoise "
           "--set '{\"wall_slip\": true, \"shifting\": 0.01}'",
           _m("cosim_validation.buchner"),
           "cosim_validation.buchner:check", True, "dam-break-wall-pressure"),
     Check("mps-corner-flow", "MPS layer turned up a wall, g = 0: wall pressure",
           "exact steady potential flow (hodograph)",
-          "RMS <= 0.06 (10 across), <= 0.03 (20); force within 6 %; jet core < 2 % flagged",
+          "RMS <= 0.06 (10 across), <= 0.03 (20, 40); force within 6 %; jet core < 2 % flagged",
           "python -m cosim_validation.corner_flow --across 10 20 --set "
           "'{\"wall_slip\": true, \"shifting\": 0.05, \"shifting_scale\": \"displacement\"}'",
           _m("cosim_validation.corner_flow"),

@@ -132,9 +132,10 @@ SETTINGS = {"wall_slip": True, "shifting": 0.01}   # the settings docs/validatio
 
 
 def check(quick: bool, plots: Path) -> Outcome:
-    """Low-noise MPS with ``SETTINGS`` at dp 20 and 10 mm (quick: 20 mm) against De Courcy et
-    al. at P1 and 0.06 m, with the bounds of tests/verification/test_mps_buchner.py."""
-    dps = (0.02,) if quick else (0.02, 0.01)
+    """Low-noise MPS with ``SETTINGS`` at dp 20, 10 and 5 mm (quick: 20 mm; 5 mm takes about
+    15 min) against De Courcy et al. at P1 and 0.06 m, with the bounds of
+    tests/verification/test_mps_buchner.py (5 % from 10 mm down)."""
+    dps = (0.02,) if quick else (0.02, 0.01, 0.005)
     low = min(DECOURCY)
     refs = {ZP: figures(*decourcy_wall_series()), low: figures(*decourcy_wall_series(low))}
     out, ok, runs = {}, True, []

@@ -96,9 +96,9 @@ SETTINGS = {"wall_slip": True, "shifting": 0.05, "shifting_scale": "displacement
 
 
 def check(quick: bool, plots: Path) -> Outcome:
-    """``SETTINGS`` at 10 and 20 across (quick: 10) with the bounds of
-    tests/verification/test_mps_corner_flow.py."""
-    across = (10,) if quick else (10, 20)
+    """``SETTINGS`` at 10, 20 and 40 across (quick: 10; 40 takes about 19 min) with the bounds
+    of tests/verification/test_mps_corner_flow.py (those of 20 across for 40)."""
+    across = (10,) if quick else (10, 20, 40)
     res = [run(n, SETTINGS) for n in across]
     out, ok = {}, True
     for n, r in zip(across, res, strict=True):
