@@ -1,4 +1,9 @@
-"""Shared helpers of the dam-break validation scripts (read the reference CSV files)."""
+"""Shared helpers of the dam-break validations: the reference CSV files, the Buchner set-up,
+equal sub-steps, and the exact corner flow.
+
+The dam-break scripts step the MPS solver themselves (``next_substep``) rather
+than run a case through :class:`cosim.run.Runner`: they read probes, fronts or the wall
+pressure after every sub-step or output interval, which the run file does not hold."""
 
 from __future__ import annotations
 
@@ -7,9 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim_validation import CASES
+
 # The reference series, measured and computed, each file with its provenance in its header
 # (data/README.md lists them).
-CASE_DATA = Path(__file__).resolve().parent / "data"
+CASE_DATA = CASES / "dam_break" / "data"
 
 
 def read_csv(name: str, folder: Path = CASE_DATA) -> np.ndarray:
@@ -31,8 +38,7 @@ G = 9.81
 
 
 def buchner_solver(dp: float, extra: dict | None = None, formulation: str | None = None):
-    """An initialised MPS solver of the Buchner set-up (the callers put this checkout's root
-    on sys.path before importing this module). No ``probes`` setting: the scripts read
+    """An initialised MPS solver of the Buchner set-up. No ``probes`` setting: the scripts read
     ``probe_pressure`` themselves at every sub-step, and a solver probe would compute the
     same pressure again inside each advance for a series nobody reads."""
     from cosim.config import build_settings
@@ -54,12 +60,6 @@ def next_substep(m, t: float) -> float:
     return left / math.ceil(left / m.max_stable_dt() - 1e-9)
 
 
-def advance_to(m, t: float) -> None:
-    """Advance the solver m to time t in equal sub-steps."""
-    while m.time < t - 1e-12:
-        m.advance(next_substep(m, t))
-
-
 def corner_wall_pressure(z, h: float):
     """Steady potential flow of a layer h deep at speed U along a floor, turned up a vertical
     wall (no gravity): the wall pressure p / (rho U^2 / 2) at height z above the floor.
@@ -72,15 +72,6 @@ def corner_wall_pressure(z, h: float):
     s = np.linspace(0.0, 40.0, 400001)                       # s = artanh q
     zs = 4.0 * h / math.pi * (s + np.arctan(np.tanh(s)))
     return np.interp(np.asarray(z, dtype=float), zs, 1.0 / np.cosh(s) ** 2)
-
-
-def ritter(x, t: float, depth: float, g: float = G):
-    """Ritter's (1892) shallow-water dam break on a dry bed: depth and speed (m, m/s) at a
-    distance x from the dam (x > 0 downstream) at time t > 0 after the release of water
-    ``depth`` deep; zero ahead of the front x = 2 sqrt(g depth) t."""
-    c0 = math.sqrt(g * depth)
-    xi = np.clip(np.asarray(x, dtype=float) / t, -c0, 2.0 * c0)
-    return (2.0 * c0 - xi) ** 2 / (9.0 * g), 2.0 / 3.0 * (xi + c0)
 
 
 # De Courcy et al.'s (2024) computed wall pressure (incompressible delta-SPH, H/dp = 400) on
