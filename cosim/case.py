@@ -35,6 +35,7 @@ from .config import (
     build_settings,
     dump_toml,
     param,
+    paths_relative_to,
     read_toml,
     settings_class,
     settings_to_dict,
@@ -219,7 +220,9 @@ def load_case(path: str | Path, overrides: Mapping[str, Any] | None = None) -> C
 
     ``overrides`` (dotted key -> value, e.g. ``{"solvers.upper.dp": 0.01}``) replace or add
     values of the file before it is validated (see :func:`apply_overrides`); an error in one
-    of them names the key and says it came from ``--set``.
+    of them names the key and says it came from ``--set``. Files that settings name (a
+    wavemaker's recorded signal) are taken relative to the case file's directory
+    (:func:`cosim.config.resolve_path`).
     """
     path = str(path)
     data = read_toml(path)
@@ -229,7 +232,8 @@ def load_case(path: str | Path, overrides: Mapping[str, Any] | None = None) -> C
     except SettingsError as exc:
         raise exc.with_source(f"{path} (with --set)") from None
     try:
-        case = case_from_dict(data, source=path)
+        with paths_relative_to(Path(path).parent):   # files that settings name
+            case = case_from_dict(data, source=path)
     except SettingsError as exc:
         if exc.source and exc.source != path:
             raise exc from None

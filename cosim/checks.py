@@ -14,7 +14,8 @@ resolution. What makes a run physically wrong is an error:
 - gauges, probes and wavemakers lie in their solver's domain (a wavemaker's bottom with the
   clearance its solver asks, e.g. a particle layer above the MPS layer's bottom; an MPS body
   is checked against its tank by the MPS settings themselves);
-- the ranks given are numbered without gaps (a gap leaves processes with no solver).
+- the ranks given are numbered without gaps (a gap leaves processes with no solver);
+- recorded inputs (a measured wavemaker signal) cover the run's times t_start .. t_end.
 
 One side of an exchange spacing its points more than :data:`COARSER` times as wide as the
 other is a warning (it may be intended).
@@ -134,6 +135,7 @@ def check_case(case: Case, meminfo: str | Path = "/proc/meminfo") -> Report:
             len(filters), "matrix" if len(filters) == 1 else "matrices",
             sum(8.0 * n * n for n in filters.values())))
     _ranks(report, case)
+    _recorded_inputs(report, case)
     return report
 
 
@@ -321,3 +323,16 @@ def _ranks(report: Report, case: Case) -> None:
             f"solvers.{top}.rank = {given[top]} asks for {size} processes, "
             f"but rank(s) {', '.join(str(r) for r in idle)} would have no solver (ranks in "
             f"use: {used}); number the ranks from 0 without gaps")
+
+
+def _recorded_inputs(report: Report, case: Case) -> None:
+    t0, t1 = case.case.t_start, case.case.t_end
+    for name, entry in case.solvers.items():
+        for rec in entry.cls.recorded_inputs(entry.settings):
+            lo, hi = rec.t
+            tol = 1e-9 * max(1.0, abs(t0), abs(t1))
+            if t0 < lo - tol or t1 > hi + tol:
+                report.error(
+                    f"solvers.{name}.{rec.key}: {rec.what} covers the run's t in [{lo:g}, "
+                    f"{hi:g}] s, but the case runs from case.t_start = {t0:g} s to case.t_end "
+                    f"= {t1:g} s: shorten the run (--t-end) or shift the record")

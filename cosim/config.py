@@ -9,6 +9,8 @@ dataclass and nowhere else.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import dataclasses
 import difflib
 import functools
@@ -26,6 +28,31 @@ _MISSING = dataclasses.MISSING
 
 INT_MIN, INT_MAX = -(2**63), 2**63 - 1
 """Range of an integer setting: compiled kernels take integers as int64."""
+
+_BASE_DIRECTORY: contextvars.ContextVar[Path | None] = contextvars.ContextVar(
+    "cosim_settings_base_directory", default=None)
+
+
+@contextlib.contextmanager
+def paths_relative_to(directory: str | Path) -> typing.Iterator[None]:
+    """Within this block, :func:`resolve_path` takes relative paths from ``directory``
+    (:func:`cosim.case.load_case` sets the case file's directory while it builds the
+    settings)."""
+    token = _BASE_DIRECTORY.set(Path(directory))
+    try:
+        yield
+    finally:
+        _BASE_DIRECTORY.reset(token)
+
+
+def resolve_path(path: str | Path) -> Path:
+    """A file named in settings as an absolute path: a relative path from the directory of
+    the case file being loaded, or from the current directory for settings built in
+    Python."""
+    p = Path(path).expanduser()
+    if not p.is_absolute():
+        p = (_BASE_DIRECTORY.get() or Path.cwd()) / p
+    return p.absolute()
 
 
 def param(

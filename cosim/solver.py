@@ -6,10 +6,12 @@ outgoing boundary; ``save_state``/``restore_state`` when the coupling iterates o
 ``finalize()`` at the end. A solver knows nothing about the solver on the other side of a
 boundary: the coupling converts one's fields into the other's through transfer operators.
 
-Two optional class methods describe a case before anything is built, from the settings alone
-(``cosim check`` uses them): :meth:`Solver.geometry` (where the domain, its coupling boundaries
-and its gauges, probes and moving parts lie) and :meth:`Solver.estimate` (how many particles or
-elements and how many bytes the solver will hold).
+Three optional class methods describe a case before anything is built, from the settings
+alone (``cosim check`` uses them): :meth:`Solver.geometry` (where the domain, its coupling
+boundaries and its gauges, probes and moving parts lie), :meth:`Solver.estimate` (how many
+particles or elements and how many bytes the solver will hold) and
+:meth:`Solver.recorded_inputs` (the times that recorded inputs, such as a measured wavemaker
+signal, cover).
 """
 
 from __future__ import annotations
@@ -90,6 +92,23 @@ class Estimate:
 
 
 @dataclass(frozen=True)
+class RecordedInput:
+    """A recorded input of a solver (a wavemaker signal read from a file) and the run's times
+    it covers (:meth:`Solver.recorded_inputs`).
+
+    Parameters
+    ----------
+    what : a few words for messages, e.g. ``"the wavemaker signal /path/1061.csv"``.
+    t : (first, last) time of the run the record covers, s.
+    key : the settings key (relative to the solver's table) that names the record.
+    """
+
+    what: str
+    t: tuple[float, float]
+    key: str
+
+
+@dataclass(frozen=True)
 class Boundary:
     """A named boundary of a solver and the interface fields it provides and accepts."""
 
@@ -147,6 +166,13 @@ class Solver(abc.ABC):
         """Particle or element count and memory of a solver with these settings, computed
         without building it (building is what runs out of memory). Default: None (unknown)."""
         return None
+
+    @classmethod
+    def recorded_inputs(cls, settings: Any) -> tuple[RecordedInput, ...]:
+        """The recorded inputs of a solver with these settings and the times each covers; a
+        case that runs outside them is an error of ``cosim check`` and ``cosim run``.
+        Default: none."""
+        return ()
 
     # --- interfaces ------------------------------------------------------------------------
     @abc.abstractmethod

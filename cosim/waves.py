@@ -43,6 +43,16 @@ def frequency(k: float, h: float, g: float = G) -> float:
     return math.sqrt(g * k * math.tanh(k * h))
 
 
+def group_velocity(omega: float, h: float, g: float = G) -> float:
+    """Linear group velocity (m/s), ``c_g = (omega / k) (1 + 2 k h / sinh 2 k h) / 2``, the
+    speed at which a wave train's front (and its reflection) travels; ``h = inf``: deep water,
+    ``g / (2 omega)``."""
+    k = wavenumber(omega, h, g)
+    if math.isinf(h) or 2.0 * k * h > 700.0:
+        return 0.5 * omega / k
+    return 0.5 * omega / k * (1.0 + 2.0 * k * h / math.sinh(2.0 * k * h))
+
+
 def sloshing_frequency(n: int, length: float, h: float, g: float = G) -> float:
     """Natural angular frequency of sloshing mode n in a rectangular tank (rad/s),
     ``omega_n^2 = g k_n tanh(k_n h)``, ``k_n = n pi / L``."""
@@ -56,15 +66,20 @@ def biesel_piston(kh: float) -> float:
 
 
 def biesel_flap(kh: float, hinge_depth_ratio: float = 1.0) -> float:
-    """Flap wavemaker hinged at the bottom: wave height over stroke at the still-water line,
-    ``H/S = 4 sinh kh (kh sinh kh - cosh kh + 1) / (kh (sinh 2kh + 2kh))`` (Biesel 1951).
+    """Flap wavemaker hinged at depth l = ``hinge_depth_ratio`` h below the still water (a fixed
+    wall below the hinge): wave height over the stroke S at the still-water line (Biesel 1951;
+    Dean & Dalrymple 1991, sec. 6.2)::
 
-    ``hinge_depth_ratio`` must be 1 (hinge at the bottom); other hinges are not implemented.
+        H/S = 4 sinh kh (sinh kh - (cosh kh - cosh(kh - kl)) / kl) / (sinh 2kh + 2kh)
+
+    from the paddle displacement ``S/2 (1 + z/l)`` on -l < z < 0; for l = h (hinged at the
+    bottom) ``4 sinh kh (kh sinh kh - cosh kh + 1) / (kh (sinh 2kh + 2kh))``.
     """
-    if hinge_depth_ratio != 1.0:
-        raise NotImplementedError("only a flap hinged at the bottom is implemented")
+    if not 0.0 < hinge_depth_ratio <= 1.0:
+        raise ValueError(f"hinge_depth_ratio must lie in (0, 1], got {hinge_depth_ratio}")
+    kl = hinge_depth_ratio * kh
     s, c = math.sinh(kh), math.cosh(kh)
-    return 4.0 * s * (kh * s - c + 1.0) / (kh * (math.sinh(2 * kh) + 2 * kh))
+    return 4.0 * s * (s - (c - math.cosh(kh - kl)) / kl) / (math.sinh(2 * kh) + 2 * kh)
 
 
 def ramp(t: float | np.ndarray, duration: float) -> float | np.ndarray:
