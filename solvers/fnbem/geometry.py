@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cosim.signals import Signal
 from cosim.waves import oscillation
 
 FIXED, TRANSLATE, ROTATE, MATCHING, FREE = "fixed", "translate", "rotate", "matching", "free"
@@ -66,19 +67,42 @@ class Boundary:
 
 
 class WavemakerMotion:
-    """Ramped sinusoidal motion law of the wavemaker (cosim.waves.oscillation)."""
+    """Motion law of the wavemaker: the ramped sinusoid (cosim.waves.oscillation) or a recorded
+    signal (cosim.signals.Signal).
 
-    def __init__(self, kind: str, amplitude: float, period: float, ramp_periods: float) -> None:
-        self.kind = kind
-        self.amplitude = amplitude
-        self.period = period
-        self.ramp = ramp_periods * period
+    For a flap with ``stroke_height`` H > 0 the law gives the horizontal displacement x at H
+    above the hinge and the motion is the angle ``theta = atan(u)``, u = x / H, with
+    ``theta' = u' / (1 + u^2)`` and ``theta'' = u'' / (1 + u^2) - 2 u u'^2 / (1 + u^2)^2``.
+
+    Parameters
+    ----------
+    wm : the wavemaker settings (fnbem ``Wavemaker``).
+    """
+
+    def __init__(self, wm) -> None:
+        self.kind = wm.kind
+        self.amplitude = wm.amplitude
+        self.period = wm.period
+        self.ramp = wm.ramp_periods * wm.period
+        self.signal = Signal(wm.signal) if wm.signal.file and wm.kind != "none" else None
+        self.stroke_height = wm.stroke_height if wm.kind == "flap" else 0.0
 
     def __call__(self, t: float) -> tuple[float, float, float]:
-        """(displacement, velocity, acceleration) at t (m or rad)."""
-        if self.kind == "none" or self.amplitude == 0.0:
+        """(displacement, velocity, acceleration) at t (m, or rad for a flap)."""
+        if self.kind == "none":
             return 0.0, 0.0, 0.0
-        return oscillation(t, self.amplitude, self.period, self.ramp)
+        if self.signal is not None:
+            s, v, a = self.signal(t)
+        elif self.amplitude == 0.0:
+            return 0.0, 0.0, 0.0
+        else:
+            s, v, a = oscillation(t, self.amplitude, self.period, self.ramp)
+        if self.stroke_height > 0.0:
+            h = self.stroke_height
+            u, du, ddu = s / h, v / h, a / h
+            w = 1.0 / (1.0 + u * u)
+            return math.atan(u), du * w, ddu * w - 2.0 * u * du * du * w * w
+        return s, v, a
 
 
 def graded(n: int, first_over_last: float) -> np.ndarray:
@@ -117,7 +141,7 @@ class Tank:
         self.mesh = s.mesh
         wm = s.wavemaker
         self.kind = wm.kind
-        self.motion = WavemakerMotion(wm.kind, wm.amplitude, wm.period, wm.ramp_periods)
+        self.motion = WavemakerMotion(wm)
         self.width = wm.width
         self.draft = wm.draft
         self.shape = wm.shape

@@ -13,6 +13,7 @@ from typing import Literal
 
 from cosim import SettingsError
 from cosim.config import param, settings_class
+from cosim.signals import SignalSettings
 
 
 @settings_class
@@ -44,9 +45,12 @@ class Wavemaker:
     """The wavemaker at the left end (x = 0).
 
     Motion ``s(t) = amplitude ramp(t) sin(2 pi t / period)`` (cosim.waves.oscillation) with a
-    start-up ramp of ``ramp_periods`` periods. piston: horizontal displacement of the whole left
-    wall (m); flap: rotation angle about the hinge (rad, positive moves the top towards +x);
-    plunger: vertical displacement of a box or a wedge against the left wall (m).
+    start-up ramp of ``ramp_periods`` periods, or a recorded ``signal`` (cosim.signals; then
+    amplitude, period and ramp_periods are not used). piston: horizontal displacement of the
+    whole left wall (m); flap: rotation angle about the hinge (rad, positive moves the top
+    towards +x), or with ``stroke_height > 0`` the horizontal displacement x at that height
+    above the hinge (m), the angle then being ``atan(x / stroke_height)``; plunger: vertical
+    displacement of a box or a wedge against the left wall (m).
     """
 
     kind: Literal["none", "piston", "flap", "plunger"] = param(
@@ -63,6 +67,24 @@ class Wavemaker:
                          unit="m", gt=0.0)
     draft: float = param(0.08, doc="plunger: depth of the box bottom or of the wedge apex at "
                          "rest", unit="m", gt=0.0)
+    stroke_height: float = param(0.0, doc="flap: the motion is the horizontal displacement x "
+                                 "at this height above the hinge, the angle atan(x / "
+                                 "stroke_height) (0: the motion is the angle in rad)", unit="m",
+                                 ge=0.0)
+    signal: SignalSettings = param(SignalSettings(), doc="the motion from a recorded signal "
+                                   "(file, column, scale, t_shift, lowpass, ramp) instead of "
+                                   "the sinusoid")
+
+    def check(self) -> None:
+        if self.signal.file and self.kind == "none":
+            raise SettingsError("a signal needs a wavemaker: set kind to 'piston', 'flap' or "
+                                "'plunger'", key="signal.file")
+        if self.signal.file and self.amplitude != 0.0:
+            raise SettingsError("give either the sinusoid's amplitude or a signal, not both",
+                                key="amplitude")
+        if self.stroke_height > 0.0 and self.kind != "flap":
+            raise SettingsError(f"applies to a flap only, the wavemaker is a {self.kind}",
+                                key="stroke_height")
 
 
 @settings_class

@@ -23,7 +23,8 @@ from scipy.interpolate import CubicSpline
 
 from cosim import Boundary as CBoundary
 from cosim import Interface, Solver, SolverDiverged
-from cosim.solver import Estimate, Extent, Geometry
+from cosim.signals import Signal
+from cosim.solver import Estimate, Extent, Geometry, RecordedInput
 
 from . import _bem, _kernels
 from .bvp import LinearSolver, SolveFailed, segment_velocity, solve, surface_velocity
@@ -126,6 +127,15 @@ class FNBEMSolver(Solver):
         bnd = tank.boundary(0.0, x, z)
         n = bnd.nodes.shape[0]
         return Estimate(len(bnd.elements), "elements", cls.DENSE_MATRICES * 8.0 * n * n)
+
+    @classmethod
+    def recorded_inputs(cls, settings: Settings) -> tuple[RecordedInput, ...]:
+        """The wavemaker's recorded signal, if it has one, and the run's times it covers."""
+        sig = settings.wavemaker.signal
+        if not sig.file or settings.wavemaker.kind == "none":
+            return ()
+        return (RecordedInput(f"the wavemaker signal {sig.file}", Signal(sig).span,
+                              "wavemaker.signal.file"),)
 
     # --- lifecycle -------------------------------------------------------------------------
     def initialize(self, t0: float) -> None:
