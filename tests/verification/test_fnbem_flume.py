@@ -1,0 +1,57 @@
+"""The NTNU flume (cases/ship_section) at a very coarse mesh: fnbem driven by the measured flap
+stroke of calibration run 1061 (T = 1.158 s), the first harmonic at WP1 (x = 3 m) over the
+steady window that 14 s of the run give (3 periods).
+
+What the coarse run can promise, and the bounds (measured: 180 free-surface elements, 26 per
+wavelength; the full mesh of the case, 545, in brackets):
+
+- the phase against the measured probe: +5.7 deg (+3.7); bound 10 deg, the comparison's own
+  criterion. A wrong sign of the stroke (180 deg) or a t_shift off by 0.05 s (16 deg) fails
+  it;
+- the amplitude against linear theory for the measured stroke (Biesel's flap hinged 0.9 m
+  below the still water, cosim.waves.biesel_flap): -0.5 % (0.0 %); bound 3 %.
+
+The amplitude against the measured probe is not asserted: with the stroke read as the data's
+README states (at 1.5 m above the hinge), fnbem and linear theory both give 0.55 of the
+measured wave (cases/ship_section/README.md, Limits).
+"""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+from cosim.waves import biesel_flap, wavenumber
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def calibration_module():
+    spec = importlib.util.spec_from_file_location(
+        "flume_calibration", ROOT / "cases/ship_section/flume_calibration.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod   # dataclasses look their module up
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_coarse_flume_phase_at_wp1_and_amplitude_against_linear_theory(tmp_path):
+    fc = calibration_module()
+    h5, case = fc.simulate("1061", tmp_path, dict(fc.QUICK))
+    rows, data = fc.compare("1061", h5, case)
+    wp1 = next(r for r in rows if r["probe"] == "WP1")
+    assert wp1["comp"] is not None and wp1["meas"] is not None
+    flap = data["flap"]
+    assert wp1["comp"].window[1] - wp1["comp"].window[0] == pytest.approx(3 * flap.period)
+    assert abs(wp1["phase_err"]) < 10.0, wp1
+
+    # linear theory for the measured stroke, read as the case reads it
+    t, cols, _ = fc.measured("1061")
+    wm = fc.first_harmonic(t, cols["WM_Position [m]"], flap.omega, flap.full)
+    wavemaker = case.solvers["flume"].settings.wavemaker
+    hinge_depth = -wavemaker.hinge_z
+    stroke_swl = 2.0 * wm.amplitude * hinge_depth / wavemaker.stroke_height
+    kh = wavenumber(flap.omega, 1.0) * 1.0
+    linear = 0.5 * stroke_swl * biesel_flap(kh, hinge_depth / 1.0)
+    assert wp1["comp"].amplitude == pytest.approx(linear, rel=0.03), (wp1, linear)
