@@ -70,7 +70,8 @@ def test_the_lowpass_removes_noise_without_shifting_the_wave(tmp_path):
     inner = t[(t > 5) & (t < 35)]
     got = np.array([sig(x)[0] for x in inner])
     assert np.max(np.abs(got - 0.01 * np.sin(2 * np.pi * inner + 0.3))) < 1e-5
-    plain = np.array([Signal(SignalSettings(file=str(path), column=1))(x)[0] for x in inner])
+    raw = Signal(SignalSettings(file=str(path), column=1))
+    plain = np.array([raw(x)[0] for x in inner])
     assert np.max(np.abs(plain - 0.01 * np.sin(2 * np.pi * inner + 0.3))) > 9e-4
 
 

@@ -9,7 +9,8 @@ wavelength; the full mesh of the case, 545, in brackets):
   criterion. A wrong sign of the stroke (180 deg) or a t_shift off by 0.05 s (16 deg) fails
   it;
 - the amplitude against linear theory for the measured stroke (Biesel's flap hinged 0.9 m
-  below the still water, cosim.waves.biesel_flap): -0.5 % (0.0 %); bound 3 %.
+  below the still water, cosim.waves.biesel_flap): -0.5 % (0.0 %); bound 3 %. The case's
+  stroke_height at 0.9 m instead of 1.5 m gives +66 %.
 
 The amplitude against the measured probe is not asserted: with the stroke read as the data's
 README states (at 1.5 m above the hinge), fnbem and linear theory both give 0.55 of the
@@ -46,12 +47,10 @@ def test_coarse_flume_phase_at_wp1_and_amplitude_against_linear_theory(tmp_path)
     assert wp1["comp"].window[1] - wp1["comp"].window[0] == pytest.approx(3 * flap.period)
     assert abs(wp1["phase_err"]) < 10.0, wp1
 
-    # linear theory for the measured stroke, read as the case reads it
+    # linear theory for the measured stroke as the set-up states it: at 1.5 m above the hinge,
+    # which lies 0.9 m below the still water (h = 1 m)
     t, cols, _ = fc.measured("1061")
     wm = fc.first_harmonic(t, cols["WM_Position [m]"], flap.omega, flap.full)
-    wavemaker = case.solvers["flume"].settings.wavemaker
-    hinge_depth = -wavemaker.hinge_z
-    stroke_swl = 2.0 * wm.amplitude * hinge_depth / wavemaker.stroke_height
-    kh = wavenumber(flap.omega, 1.0) * 1.0
-    linear = 0.5 * stroke_swl * biesel_flap(kh, hinge_depth / 1.0)
+    stroke_swl = 2.0 * wm.amplitude * 0.9 / 1.5
+    linear = 0.5 * stroke_swl * biesel_flap(wavenumber(flap.omega, 1.0), 0.9)
     assert wp1["comp"].amplitude == pytest.approx(linear, rel=0.03), (wp1, linear)
