@@ -54,3 +54,20 @@ def test_coarse_flume_phase_at_wp1_and_amplitude_against_linear_theory(tmp_path)
     stroke_swl = 2.0 * wm.amplitude * 0.9 / 1.5
     linear = 0.5 * stroke_swl * biesel_flap(wavenumber(flap.omega, 1.0), 0.9)
     assert wp1["comp"].amplitude == pytest.approx(linear, rel=0.03), (wp1, linear)
+
+
+@pytest.mark.parametrize("run", ["1061", "1101_1", "1102"])
+def test_the_flume_cases_check_clean_and_their_windows_fit_in_the_run(run):
+    # each case's run covers the steady windows the comparison takes at WP1, WP4 and WP6
+    from cosim.case import load_case
+    from cosim.checks import check_case
+
+    fc = calibration_module()
+    case = load_case(ROOT / f"cases/ship_section/flume_{run}.toml")
+    assert not check_case(case).errors
+    _, _, flap = fc.measured(run)
+    t_shift = case.solvers["flume"].settings.wavemaker.signal.t_shift
+    assert 0.5 < flap.start - t_shift < 2.0   # the run starts before the flap moves
+    for x, _ in fc.PROBES.values():
+        lo, hi = fc.steady_window(flap, x, t_shift)
+        assert hi - lo > 3 * flap.period and hi <= case.case.t_end
