@@ -56,7 +56,7 @@ STEADY = 0.97
 """A cycle of the stroke at this fraction of the full stroke counts as full stroke."""
 QUICK = {"solvers.flume.mesh.free_surface": 180, "solvers.flume.mesh.bottom": 30,
          "solvers.flume.mesh.walls": 16, "case.t_end": 14.0}
-"""Overrides of ``--quick``: 13 elements per wavelength at T = 0.897 s, 26 at 1.158 s."""
+"""Overrides of ``--quick``: 17 elements per wavelength at T = 0.897 s, 28 at 1.158 s."""
 
 
 @dataclass

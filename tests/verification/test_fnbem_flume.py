@@ -2,7 +2,7 @@
 stroke of calibration run 1061 (T = 1.158 s), the first harmonic at WP1 (x = 3 m) over the
 steady window that 14 s of the run give (3 periods).
 
-What the coarse run can promise, and the bounds (measured: 180 free-surface elements, 26 per
+What the coarse run can promise, and the bounds (measured: 180 free-surface elements, 28 per
 wavelength; the full mesh of the case, 545, in brackets):
 
 - the phase against the measured probe: +5.7 deg (+3.7); bound 10 deg, the comparison's own
