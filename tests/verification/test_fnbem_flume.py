@@ -3,9 +3,9 @@ stroke of calibration run 1061 (T = 1.158 s), the first harmonic at WP1 (x = 3 m
 steady window that 14 s of the run give (3 periods).
 
 What the coarse run can promise, and the bounds (measured: 180 free-surface elements, 28 per
-wavelength; the full mesh of the case, 545, in brackets):
+wavelength; the case's mesh, 700, in brackets):
 
-- the phase against the measured probe: +5.7 deg (+3.7); bound 10 deg, the comparison's own
+- the phase against the measured probe: +5.7 deg (+3.6); bound 10 deg, the comparison's own
   criterion. A wrong sign of the stroke (180 deg) or a t_shift off by 0.05 s (16 deg) fails
   it;
 - the amplitude against linear theory for the measured stroke (Biesel's flap hinged 0.9 m
