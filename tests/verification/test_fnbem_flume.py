@@ -17,8 +17,6 @@ README states (at 1.5 m above the hinge), fnbem and linear theory both give 0.55
 measured wave (cases/ship_section/README.md, Limits).
 """
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
@@ -29,12 +27,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def calibration_module():
-    spec = importlib.util.spec_from_file_location(
-        "flume_calibration", ROOT / "cases/ship_section/flume_calibration.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod   # dataclasses look their module up
-    spec.loader.exec_module(mod)
-    return mod
+    from cosim_validation import flume_calibration
+
+    return flume_calibration
 
 
 def test_coarse_flume_phase_at_wp1_and_amplitude_against_linear_theory(tmp_path):

@@ -1,7 +1,7 @@
 """The NTNU flume without the model: fnbem driven by the measured flap stroke, against the
 measured wave probes of the calibration runs (Sundsdal, Greco, Hanssen & Lugni 2025).
 
-    python cases/ship_section/flume_calibration.py -o DIR [--quick] [--runs 1061 1101_1 1102]
+    python -m cosim_validation.flume_calibration -o DIR [--quick] [--runs 1061 1101_1 1102]
                                                    [--set KEY=VALUE ...] [--no-run]
 
 For each run R the case ``flume_R.toml`` beside this script runs through ``cosim.run.Runner``
@@ -43,8 +43,9 @@ from cosim.checks import preflight
 from cosim.run import Runner
 from cosim.signals import read_csv
 from cosim.waves import group_velocity, wavenumber
+from cosim_validation import CASES
 
-HERE = Path(__file__).resolve().parent
+HERE = CASES / "ship_section"
 RUNS = ("1061", "1101_1", "1102")
 REPEATS = {"1061": "1061_1", "1102": "1102_1"}
 PROBES = {"WP1": (3.00, "WP_1 [m]"), "WP4": (5.50, "WP_4 [m]"), "WP6": (8.50, "WP_6 [m]")}
