@@ -122,6 +122,12 @@ CHECKS: tuple[Check, ...] = (
           "linear theory T1 = 1.708 s", "free period within 2 % of T1",
           "python -m cosim_validation.sloshing --dp 0.02", _m("cosim_validation.sloshing"),
           "cosim_validation.sloshing:check", True, "sloshing"),
+    Check("flume-calibration", "fnbem in the NTNU flume driven by the measured flap stroke",
+          "Sundsdal et al. (2025) wave-probe records of calibration runs 1061, 1101_1, 1102",
+          "first-harmonic amplitude within 5 % and phase within 10 deg at WP1, WP4, WP6",
+          "python -m cosim_validation.flume_calibration -o flume_out",
+          _m("cosim_validation.flume_calibration"),
+          "cosim_validation.flume_calibration:check", True, "ship-section-flume"),
     Check("mps-dambreak", "MPS dam-break surge front",
           "Martin & Moyce (1952), a = 2.25 in; Koshizuka & Oka's (1996) MPS front",
           "within 20 % of the experiment and ahead of it; within 5 % of Koshizuka & Oka at "

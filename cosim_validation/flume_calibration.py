@@ -256,6 +256,32 @@ def table(rows: list[dict]) -> list[str]:
     return lines
 
 
+def check(quick: bool, plots: Path):
+    """The report's figures: first-harmonic amplitude and phase at the probes against the
+    measured ones (within 5 % and 10 deg). ``quick``: run 1061 on the coarse mesh, WP1 only."""
+    import tempfile
+
+    from cosim.validate import Outcome
+
+    runs = ("1061",) if quick else ("1061", "1101_1", "1102")
+    overrides = dict(QUICK) if quick else {}
+    figures, ok, png = {}, True, None
+    with tempfile.TemporaryDirectory() as tmp:
+        for run in runs:
+            h5, case = simulate(run, Path(tmp), overrides)
+            rows, data = compare(run, h5, case)
+            for r in rows:
+                if "amp_err" not in r or (quick and r["probe"] != "WP1"):
+                    continue
+                figures[f"{run} {r['probe']}: amplitude vs measured; phase"] = (
+                    f"{100 * r['amp_err']:+.1f} %; {r['phase_err']:+.1f} deg")
+                ok &= abs(r["amp_err"]) <= 0.05 and abs(r["phase_err"]) <= 10.0
+            if png is None:
+                png = plots / "flume-calibration.png"
+                plot(run, data, [r for r in rows if r["comp"] is not None], png)
+    return Outcome(figures, ok, png, note="quick: 1061 on the coarse mesh" if quick else "")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("-o", "--output", required=True, type=Path, help="directory for the run "
