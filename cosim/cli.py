@@ -241,6 +241,8 @@ def _fail(transport, ranks: int, message: str, code: int, report: bool = True,
         who = transport.describe(transport.rank)
         if not quiet:
             print(f"cosim: error on {who}: {message}", file=sys.stderr, flush=True)
+        else:   # the rank that failed prints the message: leave after it
+            transport.wait_for_peers()
         if report:
             transport.report_failure(message)
         sys.stdout.flush()

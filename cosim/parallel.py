@@ -260,6 +260,16 @@ class MPITransport(Transport):
         finally:
             self._ending = False
 
+    def wait_for_peers(self, timeout: float = 5.0) -> None:
+        """Wait until the other ranks' processes on this host have ended, at most ``timeout``
+        seconds: a rank that leaves first can make the launcher kill the rank that is about to
+        print why the run stopped."""
+        deadline = time.monotonic() + timeout
+        others = [pid for r, (host, pid) in enumerate(self.peers)
+                  if r != self.rank and host == self._host]
+        while any(_alive(pid) for pid in others) and time.monotonic() < deadline:
+            time.sleep(0.02)
+
     def _tell_all(self, report: tuple[str, str]) -> list[Any]:
         """Post ``report`` on the ERR tag to every other rank that is alive; the requests."""
         reqs = []
