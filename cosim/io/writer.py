@@ -270,7 +270,8 @@ def serve() -> None:
                 break
     if not closed and not status_set:
         time.sleep(0.05)   # the watcher's last wake-up
-        first = f": {ended[0]} ended first" if ended else ""
+        first = (f": {ended[0]} ended first" if ended and " and " not in ended[0] else
+                 f": {ended[0]} ended together" if ended else "")
         try:
             w.set_status(KILLED + first)
         except Exception:
@@ -280,7 +281,9 @@ def serve() -> None:
 
 def _watch_processes(processes: Mapping[int, str], ended: list[str]) -> None:
     """Append the name of each process in ``processes`` to ``ended`` as it ends (a thread
-    waiting on Linux pidfds; nothing where they are not available)."""
+    waiting on Linux pidfds; nothing where they are not available). Processes found ended at
+    the same wake-up (the thread can be late while the run file is being written) are one
+    entry, "A and B": their order is unknown."""
     import select
     import threading
 
@@ -295,8 +298,9 @@ def _watch_processes(processes: Mapping[int, str], ended: list[str]) -> None:
     def wait() -> None:
         while fds:
             ready, _, _ = select.select(list(fds), [], [])
-            for fd in ready:   # (two that end within one wake-up come in either order)
-                ended.append(fds.pop(fd))
+            ended.append(" and ".join(fds[fd] for fd in ready))
+            for fd in ready:
+                del fds[fd]
                 os.close(fd)
 
     threading.Thread(target=wait, daemon=True).start()
