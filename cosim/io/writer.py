@@ -11,7 +11,7 @@ socket, finishes the record it is writing (one cut short in transit is dropped),
 status ``killed`` unless the run had set its own, and exits: the file is closed and clean for
 every reader, with every record the run handed over.
 
-The child runs in its own session and ignores SIGINT, SIGTERM and SIGHUP, so Ctrl-C, a
+The child runs detached (setsid) and ignores SIGINT, SIGTERM and SIGHUP, so Ctrl-C, a
 terminal that closes, or ``kill`` of the run's process group reach only the run (which then
 stops at a step and writes its last record through the child, see :mod:`cosim.run`). What is
 left is a SIGKILL of the child itself (or of every process of a job, as a batch system's
