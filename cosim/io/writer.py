@@ -148,9 +148,9 @@ class RunWriter:
         """Processes of the run to watch (pid -> a name such as "rank 1 (solver b)"): when the
         run is killed, the status names the one that ended first. Under ``mpirun`` the
         launcher kills the other ranks at once when one dies, before any of them can say which
-        it was."""
+        it was; so the child then says it, on the launcher's stderr."""
         if self._conn is not None and processes:
-            self._call("watch", (dict(processes),))
+            self._call("watch", (dict(processes), _launcher_pid()))
 
     def close(self) -> None:
         """End the child (after everything handed to it is written)."""
@@ -245,6 +245,7 @@ def serve() -> None:
         os._exit(0)
     status_set = closed = False
     ended: list[str] = []   # the watched processes, in the order they ended
+    say_fd: int | None = None   # the launcher's stderr
     while not closed:
         try:
             op, args = conn.recv()
@@ -252,6 +253,7 @@ def serve() -> None:
             break
         if op == "watch":
             _watch_processes(args[0], ended)
+            say_fd = _open_stderr_of(args[1])
         try:
             reply: tuple[str, Any] = ("ok", _apply(w, op, args, replay=False))
         except Exception as exc:
@@ -276,7 +278,53 @@ def serve() -> None:
             w.set_status(KILLED + first)
         except Exception:
             pass
+        if ended and say_fd is not None:
+            line = (f"cosim: error: {ended[0]} {'ended' if ' and ' in ended[0] else 'ended first'}"
+                    f" without a message (killed by a signal or by the system); the run file "
+                    f"{w.path} keeps every record written before it, status "
+                    f"'{KILLED + first}'\n")
+            try:
+                os.write(say_fd, line.encode())
+            except OSError:
+                pass
     os._exit(0)
+
+
+_LAUNCHERS = ("mpiexec", "mpirun", "orterun", "prterun")
+
+
+def _launcher_pid() -> int | None:
+    """The process id of the ``mpirun``/``mpiexec`` this process runs under, if it runs on
+    this machine (found by walking up the parents, Linux only), else None."""
+    pid = os.getpid()
+    for _ in range(6):
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                stat = f.read()
+            with open(f"/proc/{pid}/comm") as f:
+                name = f.read().strip()
+        except OSError:
+            return None
+        if pid != os.getpid() and name.startswith(_LAUNCHERS):
+            return pid
+        pid = int(stat.rsplit(")", 1)[1].split()[1])   # field 4, after "(comm)"
+        if pid <= 1:
+            return None
+    return None
+
+
+def _open_stderr_of(pid: int | None) -> int | None:
+    """A descriptor on the stderr of process ``pid`` (the terminal, file or pipe the user reads
+    the launcher's messages on), opened for appending; None if there is none. A SIGKILL of a
+    rank makes the launcher end the others at once, also with SIGKILL, and exit: the ranks'
+    own stderr (pipes to the launcher) is gone with it, and only the child, which outlives
+    them, can say which rank ended first."""
+    if pid is None:
+        return None
+    try:
+        return os.open(f"/proc/{pid}/fd/2", os.O_WRONLY | os.O_APPEND | os.O_NOCTTY)
+    except OSError:
+        return None
 
 
 def _watch_processes(processes: Mapping[int, str], ended: list[str]) -> None:

@@ -129,12 +129,13 @@ def test_sigkill_of_one_rank_ends_the_other_within_10_s(write_case, tmp_path, vi
         pytest.fail("the other rank did not end within 10 s of the kill")
     assert time.monotonic() - killed_at < 10
     assert proc.returncode != 0
-    text = rest_out + rest_err
-    # either the surviving rank reports the loss itself, or the launcher reports the killed
-    # process (whose pid the layout line maps to its rank) and ends the other
-    assert f"rank {victim} (solver" in rest_err or f"PID {pids[victim]}" in text, text
-    # the launcher mostly kills the other rank before it can say which one died; then the
-    # run file's writer process says it
+    # the launcher ends the other rank with SIGKILL at once, so no rank can say which one
+    # died: the run file's writer process (which outlives them) says it on the launcher's
+    # stderr, in one line that names the rank, its solver and the run file
+    errors = [ln for ln in rest_err.splitlines() if ln.startswith("cosim: error")]
+    assert len(errors) == 1, rest_err
+    assert f"rank {victim} (solver {'ab'[victim]}, pid {pids[victim]})" in errors[0], errors
+    assert "without a message" in errors[0] and str(out) in errors[0], errors
     status = wait_for_status(out)
     assert status == (f"killed: rank {victim} (solver {'ab'[victim]}, pid {pids[victim]}) "
                       "ended first") or f"rank {victim} (solver" in status, status
