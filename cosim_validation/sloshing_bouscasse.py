@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -52,6 +53,7 @@ import numpy as np
 
 from cosim.case import Case, load_case, parse_override
 from cosim.checks import preflight
+from cosim.errors import SolverDiverged, Stopped
 from cosim.io.hdf5 import read_status
 from cosim.results import open_run
 from cosim.run import Runner
@@ -117,7 +119,10 @@ def simulate(across: int, out: Path, periods: float | None = None, execute: bool
     if execute:
         preflight(case)
         t0 = time.perf_counter()
-        Runner(case, h5, overwrite=True).run()
+        try:
+            Runner(case, h5, overwrite=True).run()
+        except SolverDiverged as exc:   # the run file keeps the records up to the stop
+            print(f"h/dp = {across}: the run stopped: {exc}", flush=True)
         wall = time.perf_counter() - t0
         h5.with_suffix(".json").write_text(json.dumps({"wall_s": wall}) + "\n")
     return h5, case
@@ -353,7 +358,11 @@ def main(argv: list[str] | None = None) -> int:
     periods = QUICK["periods"] if a.quick else None
     results = []
     for n in across:
-        h5, case = simulate(n, a.output, periods, execute=not a.no_run, extra=extra)
+        try:
+            h5, case = simulate(n, a.output, periods, execute=not a.no_run, extra=extra)
+        except Stopped as exc:   # SIGTERM or Ctrl-C: the run file and a checkpoint are kept
+            print(f"sloshing_bouscasse: {exc}", file=sys.stderr)
+            return 128 + exc.signum
         results.append(analyse(h5, case))
         print("\n".join(table(results[-1:])[5:6]), flush=True)
     lines = ["# MPS against Bouscasse et al. (2013), series 5" + " (--quick)" * a.quick, "",

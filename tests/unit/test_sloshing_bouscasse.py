@@ -1,5 +1,6 @@
 """The measures of cosim_validation.sloshing_bouscasse on records with known answers: bore
-arrival and peak, the RMS difference against the experiment, the interior number density."""
+arrival and peak, the RMS difference against the experiment, the interior number density; and
+a run that diverges."""
 
 import numpy as np
 import pytest
@@ -44,3 +45,14 @@ def test_interior_density_of_a_lattice_is_n0():
     assert S.interior_density(pts, kind, surface, dp, 2.1 * dp, n0) == pytest.approx(1.0)
     pts[kind == 0] *= 1.01                                # 1 % stretched: n drops
     assert S.interior_density(pts, kind, surface, dp, 2.1 * dp, n0) < 0.99
+
+
+def test_a_run_that_diverges_is_reported_in_the_table_not_as_a_traceback(tmp_path, capsys):
+    """A sway of 7 cm at a 20 ms period throws the fluid out of the tank at once: the script
+    says where the run stopped and writes the table from what the run file holds."""
+    from cosim_validation.sloshing_bouscasse import main
+
+    assert main(["-o", str(tmp_path), "--quick", "--set", "solvers.tank.sway.period=0.02"]) == 0
+    assert "h/dp = 6: the run stopped:" in capsys.readouterr().out
+    table = (tmp_path / "sloshing_bouscasse.md").read_text()
+    assert "(SolverDiverged)" in table and "ran to the end NO" in table
