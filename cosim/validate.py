@@ -2,10 +2,13 @@
 
 Without a name it lists the registered checks. ``NAME [ARGS]`` runs that check's script and
 prints its figures (extra arguments go to the script; try ``--help``). ``--report [--quick]
-[-o PATH]`` computes the figure of every check (``--quick``: the coarse version of those that
-have one, the others listed with their command) and writes one Markdown page, by default
-``docs/report.md``, with per check the reference, figure, tolerance, pass or fail, the
-command, the commit and the date, and a PNG plot where one helps (``docs/report/``).
+[--only NAME ...] [-o PATH]`` computes the figure of every check, or of the named ones
+(``--quick``: the coarse version of those that have one), stores each result beside the page
+(``docs/report/quick/NAME.json`` or ``docs/report/full/NAME.json``, with its PNG plot where
+one helps), and writes one Markdown page, by default ``docs/report.md``, from every stored
+result: per check its latest full result, else its quick one, with the reference, figure,
+tolerance, pass or fail, the command, and the commit and date it ran at. So the long checks
+can run one at a time (``--report --only floating-box-paper``) and the page still shows all.
 
 The scripts live in the ``cosim_validation`` package and read the case files and reference
 data of a source checkout. This module imports neither them nor numba until a check runs.
@@ -16,6 +19,7 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 import importlib
+import json
 import os
 import subprocess
 import sys
@@ -210,6 +214,9 @@ VALIDATIONS: dict[str, Check] = {c.name: c for c in CHECKS}
 
 
 # ------------------------------------------------------------------------------ the report
+MODES = ("full", "quick")   # the page shows a check's full result where there is one
+
+
 @dataclass
 class Row:
     check: Check
@@ -218,6 +225,9 @@ class Row:
     error: str = ""
     skipped: bool = False
     plots: list[str] = field(default_factory=list)
+    mode: str = ""     # "quick" or "full": the version that ran
+    commit: str = ""   # the code it ran at, and when
+    date: str = ""
 
 
 def _commit() -> str:
@@ -231,11 +241,17 @@ def _commit() -> str:
         return "unknown"
 
 
+def _now() -> str:
+    return _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+
+
 def run_checks(checks: tuple[Check, ...], quick: bool, plots: Path,
-               log: Callable[[str], None] = print) -> list[Row]:
+               log: Callable[[str], None] = print, commit: str = "", date: str = "") -> list[Row]:
     """Compute the figure of each check (in ``quick`` mode only those with a coarse
-    version). A check that raises is recorded as an error and the others still run."""
+    version). A check that raises is recorded as an error and the others still run. Each
+    row carries the mode, ``commit`` and its own start ``date`` (now, if not given)."""
     plots.mkdir(parents=True, exist_ok=True)
+    mode = "quick" if quick else "full"
     rows = []
     for c in checks:
         if quick and not c.quick:
@@ -243,21 +259,61 @@ def run_checks(checks: tuple[Check, ...], quick: bool, plots: Path,
             log(f"{c.name}: not in --quick")
             continue
         log(f"{c.name}: running ...")
+        stamp = dict(mode=mode, commit=commit, date=date or _now())
         t0 = time.perf_counter()
         try:
             out = c.compute(quick, plots)
-            rows.append(Row(c, out, time.perf_counter() - t0))
+            rows.append(Row(c, out, time.perf_counter() - t0, **stamp))
         except Exception as exc:   # one broken check must not hide the others' figures
             tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
-            rows.append(Row(c, None, time.perf_counter() - t0, error=tb))
+            rows.append(Row(c, None, time.perf_counter() - t0, error=tb, **stamp))
         r = rows[-1]
         log(f"{c.name}: {_verdict(r)} ({r.seconds:.0f} s)")
     return rows
 
 
+def save_rows(rows: list[Row], store: Path) -> None:
+    """Store each row that ran as ``store/<mode>/<name>.json`` (its plot is already in
+    ``store/<mode>/``, the directory its figure function wrote to)."""
+    for r in rows:
+        if r.skipped:
+            continue
+        o = r.outcome
+        data = {"name": r.check.name, "mode": r.mode, "commit": r.commit, "date": r.date,
+                "seconds": round(r.seconds, 1), "error": r.error,
+                "outcome": None if o is None else {
+                    "figures": o.figures, "passed": o.passed, "note": o.note,
+                    "plot": None if o.plot is None else Path(o.plot).name}}
+        d = store / r.mode
+        d.mkdir(parents=True, exist_ok=True)
+        (d / f"{r.check.name}.json").write_text(json.dumps(data, indent=1) + "\n")
+
+
+def load_rows(store: Path, checks: tuple[Check, ...] = ()) -> list[Row]:
+    """One row per check (all registered ones by default): its stored full result, else its
+    stored quick one, else a row that says it has not run."""
+    rows = []
+    for c in checks or CHECKS:
+        for mode in MODES:
+            f = store / mode / f"{c.name}.json"
+            if not f.exists():
+                continue
+            d = json.loads(f.read_text())
+            o = d["outcome"]
+            outcome = None if o is None else Outcome(
+                o["figures"], o["passed"], None if o["plot"] is None else store / mode / o["plot"],
+                o["note"])
+            rows.append(Row(c, outcome, d["seconds"], error=d["error"], mode=d["mode"],
+                            commit=d["commit"], date=d["date"]))
+            break
+        else:
+            rows.append(Row(c, None, skipped=True))
+    return rows
+
+
 def _verdict(r: Row) -> str:
     if r.skipped:
-        return "not run (no quick version)"
+        return "not run" if r.check.quick else "not run (no quick version)"
     if r.outcome is None:
         return f"ERROR: {r.error}"
     return {True: "pass", False: "FAIL", None: "reported"}[r.outcome.passed]
@@ -268,39 +324,41 @@ def _cell(text: str) -> str:
     return str(text).replace("|", "\\|")
 
 
-def write_report(rows: list[Row], path: Path, quick: bool, commit: str, date: str,
-                 seconds: float) -> None:
+def write_report(rows: list[Row], path: Path) -> None:
     """Write the Markdown page of ``rows`` to ``path`` (plots linked relative to it)."""
-    mode = "quick (coarse versions)" if quick else "full"
     n_pass = sum(1 for r in rows if r.outcome is not None and r.outcome.passed is True)
     n_fail = sum(1 for r in rows if r.outcome is not None and r.outcome.passed is False)
     n_err = sum(1 for r in rows if r.outcome is None and not r.skipped)
     n_skip = sum(1 for r in rows if r.skipped)
+    n_full = sum(1 for r in rows if not r.skipped and r.mode == "full")
     lines = [
         "# Validation report",
         "",
-        f"Generated by `python -m cosim.validate --report{' --quick' if quick else ''}` "
-        f"at commit `{commit}` on {date}, {mode}; {seconds / 60:.1f} min on "
-        f"{os.cpu_count()} cores. The narrative, the full tables and the papers: "
-        "[validation.md](validation.md), [references.md](references.md).",
+        "Written by `python -m cosim.validate --report [--quick] [--only NAME ...]` from the "
+        "stored result of each check: its latest full version where it has one, else its "
+        "quick (coarse) version, each with the commit and date it ran at. The narrative, the "
+        "full tables and the papers: [validation.md](validation.md), "
+        "[references.md](references.md).",
         "",
         f"{n_pass} pass, {n_fail} fail, {n_err} errors, "
-        f"{len(rows) - n_pass - n_fail - n_err - n_skip} reported without a bound"
-        + (f", {n_skip} not run in quick mode" if n_skip else "") + ".",
+        f"{len(rows) - n_pass - n_fail - n_err - n_skip} reported without a bound, "
+        f"{n_skip} not run; {n_full} of {len(rows) - n_skip} results from the full version.",
         "",
-        "| check | result | time |",
-        "|---|---|---|",
+        "| check | result | version | commit | date | time |",
+        "|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(f"| [{r.check.name}](#{r.check.name}) | {_cell(_verdict(r))} | "
+                     f"{r.mode} | {_cell(r.commit)} | {r.date} | "
                      f"{'' if r.skipped else f'{r.seconds:.0f} s'} |")
     for r in rows:
         c = r.check
+        ran = "" if r.skipped else f" ({r.mode} version, {r.seconds:.0f} s, commit " \
+            f"`{r.commit}`, {r.date})"
         lines += ["", f"## {c.name}", "", f"{c.what}.", "",
                   f"- Reference: {c.reference}",
                   f"- Tolerance: {c.tolerance}",
-                  f"- Result: **{_verdict(r)}**"
-                  + (f" ({r.seconds:.0f} s)" if not r.skipped else ""),
+                  f"- Result: **{_verdict(r)}**{ran}",
                   f"- Full figures: `{c.command}`",
                   f"- Narrative: [validation.md](validation.md#{c.section})"]
         if r.outcome is not None:
@@ -317,14 +375,14 @@ def write_report(rows: list[Row], path: Path, quick: bool, commit: str, date: st
 
 
 def report(quick: bool, output: Path, names: list[str] | None = None) -> int:
-    """Run the checks (all, or ``names``) and write the page; 0 if none failed or erred."""
+    """Run the checks (all, or ``names``), store their results and write the page from every
+    stored result; 0 if none of those run now failed or erred."""
     checks = CHECKS if not names else tuple(VALIDATIONS[n] for n in names)
-    plots = output.parent / "report"
+    store = output.parent / output.stem   # docs/report.md -> docs/report/
     commit = _commit()          # the code the checks run, before the report changes the tree
-    date = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
-    t0 = time.perf_counter()
-    rows = run_checks(checks, quick, plots)
-    write_report(rows, output, quick, commit, date, time.perf_counter() - t0)
+    rows = run_checks(checks, quick, store / ("quick" if quick else "full"), commit=commit)
+    save_rows(rows, store)
+    write_report(load_rows(store), output)
     print(f"wrote {output}")
     bad = [r for r in rows if (r.outcome is None and not r.skipped)
            or (r.outcome is not None and r.outcome.passed is False)]

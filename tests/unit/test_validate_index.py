@@ -7,7 +7,17 @@ from pathlib import Path
 
 import pytest
 
-from cosim.validate import CHECKS, VALIDATIONS, Check, Outcome, main, run_checks, write_report
+from cosim.validate import (
+    CHECKS,
+    VALIDATIONS,
+    Check,
+    Outcome,
+    load_rows,
+    main,
+    run_checks,
+    save_rows,
+    write_report,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -57,19 +67,22 @@ def _check(name, function, quick=True):
 def test_report_has_per_check_reference_figure_tolerance_result_and_command(tmp_path):
     checks = (_check("a", "passing"), _check("b", "failing"), _check("c", "broken"),
               _check("d", "passing", quick=False))
-    rows = run_checks(checks, True, tmp_path / "report", log=lambda s: None)
+    store = tmp_path / "report"
+    rows = run_checks(checks, True, store / "quick", log=lambda s: None, commit="abc1234",
+                      date="2026-01-01 00:00 UTC")
+    save_rows(rows, store)
     page = tmp_path / "report.md"
-    write_report(rows, page, True, "abc1234", "2026-01-01 00:00 UTC", 12.0)
+    write_report(load_rows(store, checks), page)
     text = page.read_text()
-    assert "commit `abc1234` on 2026-01-01 00:00 UTC, quick" in text
-    assert "1 pass, 1 fail, 1 errors" in text and "1 not run in quick mode" in text
+    assert "| [a](#a) | pass | quick | abc1234 | 2026-01-01 00:00 UTC |" in text
+    assert "1 pass, 1 fail, 1 errors" in text and "1 not run; 0 of 3" in text
     for name in "abcd":
         assert f"## {name}" in text and f"- Reference: reference {name}" in text
         assert f"- Tolerance: tolerance {name}" in text and f"`python -m x.{name}`" in text
     assert "| error | 0.5 % |" in text            # the quick version ran, not the full one
-    assert "**FAIL**" in text and "ValueError: no such run" in text
+    assert "**FAIL** (quick version" in text and "ValueError: no such run" in text
     assert "| mean \\|dZ\\| | 7 % |" in text       # a '|' in a figure does not end its cell
-    assert "![a](report/p.png)" in text
+    assert "![a](report/quick/p.png)" in text
     assert "- Result: **not run (no quick version)**" in text
 
 
@@ -77,6 +90,29 @@ def test_full_report_runs_the_checks_without_a_quick_version(tmp_path):
     rows = run_checks((_check("d", "passing", quick=False),), False, tmp_path,
                       log=lambda s: None)
     assert rows[0].outcome.figures == {"error": "0.2 %"}
+
+
+def test_the_page_keeps_every_stored_result_and_prefers_the_full_version(tmp_path):
+    """A long check run on its own (--only) joins the results stored before; a check's full
+    result wins over its quick one, each shown with its own commit and date."""
+    a, d = _check("a", "passing"), _check("d", "passing", quick=False)
+    store = tmp_path / "report"
+    save_rows(run_checks((a, d), True, store / "quick", log=lambda s: None, commit="q1",
+                         date="2026-01-01 00:00 UTC"), store)
+    first = load_rows(store, (a, d))
+    assert [(r.mode, r.skipped) for r in first] == [("quick", False), ("", True)]
+    save_rows(run_checks((d,), False, store / "full", log=lambda s: None, commit="f2",
+                         date="2026-01-02 00:00 UTC"), store)
+    rows = load_rows(store, (a, d))
+    assert [(r.mode, r.commit) for r in rows] == [("quick", "q1"), ("full", "f2")]
+    assert rows[1].outcome.figures == {"error": "0.2 %"} and rows[1].outcome.passed is True
+    save_rows(run_checks((a,), False, store / "full", log=lambda s: None, commit="f3"), store)
+    assert load_rows(store, (a,))[0].commit == "f3"
+    page = tmp_path / "report.md"
+    write_report(load_rows(store, (a, d)), page)
+    text = page.read_text()
+    assert "2 pass" in text and "2 of 2 results from the full version" in text
+    assert "| [d](#d) | pass | full | f2 | 2026-01-02 00:00 UTC |" in text
 
 
 def test_the_index_loads_neither_numba_nor_the_scripts():
