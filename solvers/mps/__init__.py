@@ -4,7 +4,8 @@ Plugin ``mps`` = :class:`MPSSolver`; settings :class:`Settings`. See ``solvers/m
 """
 
 from ._kernels import DUMMY, FLUID, GHOST, WALL
-from .solver import MPSSolver, Settings
+from .settings import Settings
+from .solver import MPSSolver
 
 # FLUID, WALL, DUMMY, GHOST: the values of ``MPSSolver.kind`` (particle kinds).
 __all__ = ["DUMMY", "FLUID", "GHOST", "WALL", "MPSSolver", "Settings"]
