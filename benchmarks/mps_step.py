@@ -9,8 +9,9 @@ Set-up: the shared wave channel's still water, 5.0 m long, 0.155 m deep, dp = 5 
 
 Prints the best of ``--repeat`` runs of ``--steps`` steps by wall time, and the CPU time of
 the same steps (on a machine shared with other jobs the CPU time is the steadier figure; on a
-quiet machine the two agree for one thread). The AMG set-up (every ``amg_reuse`` solves) is
-included at its average rate: the measured set-up time divided by ``amg_reuse``.
+quiet machine the two agree for one thread). The AMG set-up (every ``--amg-reuse`` solves,
+100 as in the solver) is included at its average rate: the measured set-up time divided by
+that number.
 ``--reference`` runs the slow reference path (scipy CG with pyamg's cycle, every kernel on
 the full neighbour list) for comparison.
 """
@@ -46,7 +47,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--formulation", default="lownoise", choices=["plain", "lownoise"])
     ap.add_argument("--dt", type=float, default=5e-4)
-    ap.add_argument("--amg-reuse", type=int, default=None, help="override Settings.amg_reuse")
+    ap.add_argument("--amg-reuse", type=int, default=None, help="solves per AMG hierarchy "
+                    "(default: the solver's, 100)")
     ap.add_argument("--threads", type=int, default=None, help="numba threads (default: "
                     "NUMBA_NUM_THREADS or all cores; they run the particle kernels, and the "
                     "finest level of the solve with --amg-blocks > 1)")
@@ -58,17 +60,18 @@ def main() -> None:
         numba.set_num_threads(a.threads)
     tab = {"dp": 0.005, "formulation": a.formulation, "dt_max": a.dt,
            "tank": {"length": 5.0, "depth": 0.155, "wall_height": 0.05}}
-    if a.amg_reuse:
-        tab["amg_reuse"] = a.amg_reuse
     if a.amg_blocks:
         tab["amg_blocks"] = a.amg_blocks
     s = build_settings(Settings, tab)
     m = MPSSolver(s, reference=a.reference)
     m.initialize(0.0)
+    ps = m.psolver
+    if a.amg_reuse:
+        ps.reuse_steps = a.amg_reuse
+    reuse = ps.reuse_steps
     m.advance(10 * a.dt)          # compile and warm up
     nf = int(np.count_nonzero(m.kind == 0))
     # the AMG set-up on the current matrix, timed on its own
-    ps = m.psolver
     c0 = time.process_time()
     w0 = time.perf_counter()
     ps._rebuild(ps._amg_matrix())
@@ -93,10 +96,10 @@ def main() -> None:
     # count the set-ups at their average rate, not as they fell in the timed steps
     tim["solve"] = tim.get("solve", 0.0) - nreb * setup_wall
     ctim["solve"] = ctim.get("solve", 0.0) - nreb * setup_cpu
-    wall += a.steps * setup_wall / s.amg_reuse - nreb * setup_wall
-    cpu += a.steps * setup_cpu / s.amg_reuse - nreb * setup_cpu
-    tim["amg setup"] = a.steps * setup_wall / s.amg_reuse
-    ctim["amg setup"] = a.steps * setup_cpu / s.amg_reuse
+    wall += a.steps * setup_wall / reuse - nreb * setup_wall
+    cpu += a.steps * setup_cpu / reuse - nreb * setup_cpu
+    tim["amg setup"] = a.steps * setup_wall / reuse
+    ctim["amg setup"] = a.steps * setup_cpu / reuse
     mat_bytes = sum(x.nbytes for x in ps._basis) if ps._basis is not None else 0
     amg_bytes = sum(x.nbytes for x in ps._packed) if ps._packed is not None else 0
     n = m.pos.shape[0]
@@ -111,7 +114,7 @@ def main() -> None:
           f"{nf * a.steps / cpu:,.0f} by CPU time (target >= 500,000)")
     print(f"time per step: {1e3 * wall / a.steps:.1f} ms wall, {1e3 * cpu / a.steps:.1f} ms CPU; "
           f"mean CG iterations {it:.1f}; neighbour-list rebuilds so far {m.rebuilds}; AMG "
-          f"set-up {1e3 * setup_wall:.0f} ms every {s.amg_reuse} solves")
+          f"set-up {1e3 * setup_wall:.0f} ms every {reuse} solves")
     print("  stage         wall ms/step      CPU ms/step")
     for k, v in sorted(tim.items(), key=lambda kv: -kv[1]):
         print(f"  {k:12s} {1e3 * v / a.steps:7.2f} {100 * v / wall:5.1f} %   "

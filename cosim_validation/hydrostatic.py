@@ -112,16 +112,12 @@ def main() -> None:
     ap.add_argument("--dp", type=float, default=0.01)
     ap.add_argument("--t-end", type=float, default=2.0)
     ap.add_argument("--formulation", default="lownoise", choices=["plain", "lownoise"])
-    ap.add_argument("--gradient", default="auto",
-                    choices=["auto", "plain", "symmetric", "offset", "stabilised",
-                             "corrected"])
     ap.add_argument("--set", default="{}", help="further solver settings as JSON, e.g. "
                     "'{\"sound_speed\": 34.3}'")
     a = ap.parse_args()
     r = run(a.dp, a.t_end, a.formulation, verbose=True,
-            extra={"gradient": a.gradient, **json.loads(a.set)})
-    print(f"\nhydrostatic tank, H = 0.5 m, dp = {a.dp} m, {a.formulation}, gradient "
-          f"{a.gradient}, {r['n_fluid']} fluid "
+            extra=json.loads(a.set))
+    print(f"\nhydrostatic tank, H = 0.5 m, dp = {a.dp} m, {a.formulation}, {r['n_fluid']} fluid "
           f"particles, {r['steps']} steps, {r['wall']:.1f} s wall")
     print(f"pressure RMS error at t_end         : {100 * r['rms_final']:.2f} % of rho g H "
           "(target <= 2 %)")

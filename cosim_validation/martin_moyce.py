@@ -183,7 +183,7 @@ def main() -> None:
     ap.add_argument("--across", type=int, nargs="+", default=[20, 30, 40])
     ap.add_argument("--formulation", default="lownoise", choices=["plain", "lownoise"])
     ap.add_argument("--set", default="{}", help="solver settings as JSON, e.g. "
-                    "'{\"gradient\": \"stabilised\"}'")
+                    "'{\"wall_slip\": true}'")
     a = ap.parse_args()
     exp = read_csv("martin_moyce_1952_a2.25in.csv")
     ko = read_csv("koshizuka_oka_1996_mps_front.csv", CASE_DATA)

@@ -570,19 +570,12 @@ def neighbourhood_minimum(pos, p, kind, indptr, indices, re):
 
 
 @numba.njit(cache=True, error_model="numpy", parallel=True)
-def pressure_gradient(pos, p, p_hat, kind, indptr, indices, re, coef, mode, maxkind):
-    """Pressure gradient on fluid particles (zero elsewhere); neighbours j with
-    ``kind[j] <= maxkind`` (1: fluid and wall; 2: also dummies, which then need a pressure).
-    ``coef = d/n0``; ``e = (r_j - r_i) w_ij / r_ij^2``.
-
-    mode 0, plain (Koshizuka & Oka 1996 eq. 8): ``(d/n0) sum_j (p_j - p_hat_i) e``.
-    mode 1, momentum-conserving pair form (the antisymmetric pair force of CMPS, Khayyer &
-    Gotoh 2008, Coastal Eng. J. 50:179, without neighbourhood minima):
-    ``(d/n0) sum_j (p_i + p_j) e``; equal and opposite pair forces, exact for a linear field on
-    a full neighbourhood only (the dummies must take part).
-    mode 2, offset pair form: ``(d/n0) sum_j (p_i + p_j - 2 p_hat_i) e``; as mode 0 plus
-    ``2 (p_i - p_hat_i) sum_j e``, which vanishes on a full neighbourhood; every pair term is
-    repulsive and scales with the local pressure difference, not the absolute pressure.
+def pressure_gradient(pos, p, p_hat, kind, indptr, indices, re, coef, maxkind):
+    """Pressure gradient on fluid particles (zero elsewhere), the plain MPS form of Koshizuka
+    & Oka (1996, eq. 8): ``(d/n0) sum_j (p_j - p_hat_i) e_ij``, ``e_ij = (r_j - r_i) w_ij /
+    r_ij^2``, ``coef = d/n0``, over neighbours j with ``kind[j] <= maxkind`` (1: fluid and
+    wall; 2: also dummies, which then need a pressure). ``p_hat`` is the neighbourhood minimum,
+    or ``p`` itself for the ``(p_j - p_i)`` sum of the corrected gradient.
     """
     n = pos.shape[0]
     out = np.zeros((n, 2))
@@ -601,12 +594,7 @@ def pressure_gradient(pos, p, p_hat, kind, indptr, indices, re, coef, mode, maxk
             w = _weight(np.sqrt(r2), re, 0)
             if w == 0.0:
                 continue
-            if mode == 1:
-                dp = p[i] + p[j]
-            elif mode == 2:
-                dp = p[i] + p[j] - 2.0 * p_hat[i]
-            else:
-                dp = p[j] - p_hat[i]
+            dp = p[j] - p_hat[i]
             gx += dp * dx * w / r2
             gz += dp * dz * w / r2
         out[i, 0] = coef * gx
@@ -1128,7 +1116,7 @@ def shifting(pos, kind, mask, indptr, indices, re, coef, dp):
 
 @numba.njit(cache=True, error_model="numpy", parallel=True)
 def short_range_repulsion(pos, p, p_hat, kind, indptr, indices, rs, coef, p_floor, maxkind):
-    """Short-range stabiliser of the pressure gradient (gradient ``"stabilised"``), on fluid
+    """Short-range stabiliser of the corrected pressure gradient, on fluid
     particles (zero elsewhere):
     ``(d/n0) 2 max(p_i - p_hat_i, p_floor) sum_j (rs/r_ij - 1) (r_j - r_i)/r_ij^2`` over
     neighbours with ``kind[j] <= maxkind`` closer than ``rs`` (= dp: zero on the undisturbed
@@ -1164,36 +1152,6 @@ def short_range_repulsion(pos, p, p_hat, kind, indptr, indices, rs, coef, p_floo
         s = 2.0 * max(p[i] - p_hat[i], p_floor) * coef
         out[i, 0] = s * gx
         out[i, 1] = s * gz
-    return out
-
-
-@numba.njit(cache=True, error_model="numpy", parallel=True)
-def surface_normal(pos, kind, indptr, indices, re, mask):
-    """Outward unit normal of a free-surface particle, ``-F_i / |F_i|`` with
-    ``F_i = sum_j w_ij (r_j - r_i)/r_ij`` over non-ghost neighbours within re (the direction of
-    :func:`neighbour_asymmetry`); computed where ``mask`` (zero elsewhere or if F = 0)."""
-    n = pos.shape[0]
-    out = np.zeros((n, 2))
-    for i in numba.prange(n):
-        if not mask[i]:
-            continue
-        fx = 0.0
-        fz = 0.0
-        for k in range(indptr[i], indptr[i + 1]):
-            j = indices[k]
-            if kind[j] == GHOST:
-                continue
-            dx = pos[j, 0] - pos[i, 0]
-            dz = pos[j, 1] - pos[i, 1]
-            r = np.sqrt(dx * dx + dz * dz)
-            w = _weight(r, re, 0)
-            if w > 0.0:
-                fx += w * dx / r
-                fz += w * dz / r
-        f = np.sqrt(fx * fx + fz * fz)
-        if f > 0.0:
-            out[i, 0] = -fx / f
-            out[i, 1] = -fz / f
     return out
 
 
@@ -1248,18 +1206,17 @@ def gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, eig_min, 
 
 
 @numba.njit(cache=True, error_model="numpy", parallel=True)
-def corrected_gradient(pos, p, kind, indptr, indices, re, coef, maxkind, eig_min, mask, rs,
-                       rep, p_floor):
+def corrected_gradient(pos, p, kind, indptr, indices, re, coef, maxkind, eig_min, rs, p_floor):
     """The ``'corrected'`` pressure gradient in one pass over the pairs (fast path; the solver's
     reference path calls the four kernels below one after the other, and this one gives bit
     for bit their result): on fluid particles
 
-    ``grad_i = C_i g_i + 2 max(rep p_i - rep p_hat_i, p_floor) coef sum_(r<rs) (rs/r - 1)
+    ``grad_i = C_i g_i + 2 max(p_i - p_hat_i, p_floor) coef sum_(r<rs) (rs/r - 1)
     r_ij / r_ij^2`` with ``g_i = coef sum_j (p_j - p_i) r_ij w_ij / r_ij^2``
-    (:func:`pressure_gradient` mode 0), ``C_i`` the inverse moment matrix where ``mask``
-    (:func:`gradient_correction`, Khayyer & Gotoh 2011), ``p_hat_i`` the neighbourhood minimum
-    over fluid and wall neighbours (:func:`neighbourhood_minimum`) and the short-range term of
-    :func:`short_range_repulsion` with the pressures scaled by ``rep``. Neighbours with
+    (:func:`pressure_gradient` with ``p_hat = p``), ``C_i`` the inverse moment matrix
+    (:func:`gradient_correction` on every fluid particle, Khayyer & Gotoh 2011), ``p_hat_i``
+    the neighbourhood minimum over fluid and wall neighbours (:func:`neighbourhood_minimum`)
+    and the short-range term of :func:`short_range_repulsion`. Neighbours with
     ``kind[j] <= maxkind`` (p_hat: fluid and wall). Zero on non-fluid particles.
     """
     n = pos.shape[0]
@@ -1307,18 +1264,17 @@ def corrected_gradient(pos, p, kind, indptr, indices, re, coef, maxkind, eig_min
         c0 = 1.0
         c1 = 0.0
         c2 = 1.0
-        if mask[i]:
-            axx *= coef
-            axz *= coef
-            azz *= coef
-            det = axx * azz - axz * axz
-            half = 0.5 * (axx + azz)
-            lmin = half - np.sqrt(max(half * half - det, 0.0))
-            if lmin >= eig_min and det > 0.0:
-                c0 = azz / det
-                c1 = -axz / det
-                c2 = axx / det
-        s = 2.0 * max(rep * pi - rep * v, p_floor) * coef
+        axx *= coef
+        axz *= coef
+        azz *= coef
+        det = axx * azz - axz * axz
+        half = 0.5 * (axx + azz)
+        lmin = half - np.sqrt(max(half * half - det, 0.0))
+        if lmin >= eig_min and det > 0.0:
+            c0 = azz / det
+            c1 = -axz / det
+            c2 = axx / det
+        s = 2.0 * max(pi - v, p_floor) * coef
         out[i, 0] = (c0 * gx + c1 * gz) + s * hx
         out[i, 1] = (c1 * gx + c2 * gz) + s * hz
     return out

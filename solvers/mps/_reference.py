@@ -142,11 +142,11 @@ def neighbourhood_minimum(pos, p, kind, indptr, indices, re):
     return out
 
 
-def pressure_gradient(pos, p, p_hat, kind, indptr, indices, re, coef, mode, maxkind):
+def pressure_gradient(pos, p, p_hat, kind, indptr, indices, re, coef, maxkind):
     n = pos.shape[0]
     i, j, d, r = _pairs(pos, indptr, indices)
     w = weight(r, re, 0) * (kind[j] <= maxkind) * (kind[i] == FLUID)
-    dp = {0: p[j] - p_hat[i], 1: p[i] + p[j], 2: p[i] + p[j] - 2 * p_hat[i]}[mode]
+    dp = p[j] - p_hat[i]
     r2 = np.where(r > 0, r * r, 1.0)
     out = np.zeros((n, 2))
     for c in range(2):
@@ -193,20 +193,6 @@ def short_range_repulsion(pos, p, p_hat, kind, indptr, indices, rs, coef, p_floo
         out[:, c] = np.bincount(i, f * d[:, c], minlength=n)
     out *= s[:, None]
     out[kind != FLUID] = 0.0
-    return out
-
-
-def surface_normal(pos, kind, indptr, indices, re, mask):
-    n = pos.shape[0]
-    i, j, d, r = _pairs(pos, indptr, indices)
-    rr = np.where(r > 0, r, 1.0)
-    w = weight(r, re, 0) * (kind[j] != GHOST) * mask[i]
-    f = np.zeros((n, 2))
-    for c in range(2):
-        f[:, c] = np.bincount(i, w * d[:, c] / rr, minlength=n)
-    a = np.hypot(f[:, 0], f[:, 1])
-    out = np.where(a[:, None] > 0, -f / np.where(a > 0, a, 1.0)[:, None], 0.0)
-    out[~mask] = 0.0
     return out
 
 
@@ -310,16 +296,15 @@ def gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, eig_min, 
                             np.where(ok, axx / ds, 1.0)])
 
 
-def corrected_gradient(pos, p, kind, indptr, indices, re, coef, maxkind, eig_min, mask, rs,
-                       rep, p_floor):
+def corrected_gradient(pos, p, kind, indptr, indices, re, coef, maxkind, eig_min, rs, p_floor):
     """The composition of the separate twins (as the solver's reference path does it)."""
     phat = neighbourhood_minimum(pos, p, kind, indptr, indices, re)
-    g = pressure_gradient(pos, p, p, kind, indptr, indices, re, coef, 0, maxkind)
+    g = pressure_gradient(pos, p, p, kind, indptr, indices, re, coef, maxkind)
     c = gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, eig_min,
-                            mask & (kind == FLUID))
+                            kind == FLUID)
     out = np.column_stack([c[:, 0] * g[:, 0] + c[:, 1] * g[:, 1],
                            c[:, 1] * g[:, 0] + c[:, 2] * g[:, 1]])
-    out += short_range_repulsion(pos, rep * p, rep * phat, kind, indptr, indices, rs, coef,
-                                 p_floor, maxkind)
+    out += short_range_repulsion(pos, p, phat, kind, indptr, indices, rs, coef, p_floor,
+                                 maxkind)
     out[kind != FLUID] = 0.0
     return out

@@ -114,130 +114,47 @@ class DampingSettings:
 
 @settings_class
 class Settings:
-    """Settings of the 2D MPS solver (all SI)."""
+    """Settings of the 2D MPS solver (all SI). The formulas: ``solvers/mps/README.md``."""
 
     dp: float = param(0.01, doc="particle spacing", unit="m", gt=0)
     rho: float = param(1000.0, doc="density", unit="kg/m^3", gt=0)
     nu: float = param(1e-6, doc="kinematic viscosity", unit="m^2/s", ge=0)
     g: float = param(9.81, doc="gravity (acts in -z)", unit="m/s^2", ge=0)
     formulation: Literal["plain", "lownoise"] = param(
-        "lownoise", doc="'plain': Koshizuka & Oka (1996) density source, standard Laplacian and "
-        "gradient; 'lownoise': momentum-conserving gradient (after Khayyer & Gotoh 2008), "
-        "higher-order Laplacian (Khayyer & Gotoh 2010) and mixed "
-        "divergence/density source with quasi-compressibility (Tanaka & Masunaga 2010); the "
-        "gradient, Laplacian and source can each be overridden below")
-    gradient: Literal["auto", "plain", "symmetric", "offset", "stabilised", "corrected",
-                      "conservative"] = param(
-        "auto", doc="override the formulation's gradient: 'plain' (p_j - p_hat_i), "
-        "'symmetric' (p_i + p_j, momentum-conserving), 'offset' (p_i + p_j - 2 p_hat_i), "
-        "'stabilised' (p_j - p_i plus a repulsion acting below dp only, see repulsion; "
-        "stable on the square lattice in still water), 'corrected' ('stabilised' with the "
-        "(p_j - p_i) sum multiplied by the inverse moment matrix of Khayyer & Gotoh 2011: exact "
-        "for a linear field on a truncated neighbourhood such as the free surface; the lownoise "
-        "default); 'conservative' ('symmetric', the negative adjoint of the PPE's divergence, "
-        "with the inverse moment matrix applied on the free-surface particles only, where p_i "
-        "= 0 and the pair sum is the one-sided (p_j - p_i) sum); the last five give the dummies "
-        "a pressure")
-    correction_min: float = param(0.45, doc="'corrected' gradient: no correction where the "
-                                  "moment matrix's smaller eigenvalue is below this (1 on the "
-                                  "full lattice, 0.5 on a flat free surface, 0 for collinear "
-                                  "neighbours)", ge=0, lt=1)
-    correction_on: Literal["all", "surface"] = param(
-        "all", doc="'corrected' gradient: correct every fluid particle, or only the "
-        "free-surface ones (whose support is truncated)")
-    repulsion: float = param(1.0, doc="'stabilised'/'corrected' gradient: the short-range "
-                             "repulsion is 2 max(repulsion (p_i - p_hat_i), floor) "
-                             "sum_(r<dp) (dp/r - 1) e_ij/r_ij; this is its factor on the "
-                             "pressure difference (in units of the offset form's; 4 throws the "
-                             "fluid off the wall at dam-break impacts)", gt=0)
-    repulsion_floor: float = param(8.0, doc="'stabilised'/'corrected' gradient: lower bound "
-                                   "of the repulsion's pressure scale, in rho g dp (sets it "
-                                   "in still water and on the free surface, where p = 0)", ge=0)
-    surface_gradient: bool = param(True, doc="free-surface fluid particles: add the normal "
-                                   "part of the pressure gradient once more (the one-sided sum "
-                                   "gives half the normal gradient of a linear field: the top "
-                                   "row has half its support); only with 'stabilised'")
-    laplacian: Literal["auto", "standard", "higher_order"] = param(
-        "auto", doc="override the formulation's Laplacian kernel: 'standard' w(r), "
-        "'higher_order' 3 re/r^3 (Khayyer & Gotoh 2010)")
-    source: Literal["auto", "density", "mixed"] = param(
-        "auto", doc="override the formulation's PPE source: 'density' (gamma (n*-n0)/n0), "
-        "'mixed' (velocity divergence + gamma_mixed (n*-n0)/n0)")
-    shifting: float = param(0.0, doc="particle-shifting coefficient D (displacement "
-                            "-D dp sum (dp/r)^2 e_ij per step on particles off the free "
-                            "surface; 0: off; 0.01, or 0.05 with shifting_scale "
-                            "'displacement', keeps thin jets whole)", ge=0, le=0.05)
+        "lownoise", doc="'lownoise': corrected gradient (Khayyer & Gotoh 2011), higher-order "
+        "Laplacian (Khayyer & Gotoh 2010), mixed divergence/density source (Tanaka & Masunaga "
+        "2010); 'plain': Koshizuka & Oka (1996), for comparing with their MPS (it is not quiet "
+        "in still water)")
+    repulsion_floor: float = param(8.0, doc="lownoise: lower bound of the short-range "
+                                   "repulsion's pressure scale, in rho g dp (it sets the "
+                                   "repulsion in still water and on the free surface)", ge=0)
+    shifting: float = param(0.0, doc="particle-shifting coefficient D: displacement -D L sum "
+                            "(dp/r)^2 e_ij per sub-step off the free surface (0: off)",
+                            ge=0, le=0.05)
     shifting_scale: Literal["spacing", "displacement"] = param(
-        "spacing", doc="what the shifting coefficient multiplies: 'spacing' (dp, as above) or "
-        "'displacement' (the largest fluid displacement of the sub-step, max|u| dt: Xu, "
-        "Stansby & Laurence 2009; no shift in still water)")
+        "spacing", doc="the length L of shifting: 'spacing' dp; 'displacement' the sub-step's "
+        "largest fluid displacement max|u| dt (Xu, Stansby & Laurence 2009)")
     re_n: float = param(2.1, doc="radius for number density and gradient, in dp", gt=1, le=4)
     re_lap: float = param(3.1, doc="radius for the Laplacian, in dp", gt=1, le=4.5)
-    beta: float = param(0.97, doc="free surface if n* < beta n0 ...", gt=0, lt=1)
-    asymmetry: float = param(0.15, doc="... and the neighbour asymmetry |F| exceeds this "
-                             "(0..1, ~0.4 on a flat surface, ~0 inside); particles with "
-                             "n* < 0.8 n0 are surface whatever |F|", ge=0, le=1)
-    gamma: float = param(0.2, doc="plain: relaxation of the density source", gt=0, le=1)
     density_time: float = param(
-        0.0, doc="mixed source: if > 0, the density term's weight is set from a time "
-        "tau = density_time sqrt(dp/g) instead of gamma_mixed: (dt/tau)^2 with density_kick "
-        "(the term is then a spring of frequency sqrt(gamma)/dt = 1/tau, whatever the "
-        "sub-step), dt/tau without (a relaxation at the rate 1/tau); capped at 1. gamma_mixed "
-        "= 0.05 at dp = 20 mm, dt = 1 ms (and dp = 5 mm, dt = 0.5 ms) is 0.099 with the kick, "
-        "0.44 without", ge=0)
-    density_kick: bool = param(
-        True, doc="mixed source: the density term's pressure acts on the velocity as well as "
-        "on the positions (true); false: it only moves the "
-        "particles (one more solve with the same matrix), so the density correction puts no "
-        "velocity of order gamma (n*-n0)/n0 dp/dt into the fluid")
-    density_gradient: Literal["same", "symmetric"] = param(
-        "same", doc="mixed source: the gradient the density term's pressure acts through: "
-        "'same' (the configured gradient, one pressure), or 'symmetric' (its own solve; the "
-        "momentum-conserving pair form, -D^T of the PPE divergence, so the density term's "
-        "restoring pressure does no net work round a cycle; the divergence part keeps the "
-        "configured gradient)")
+        0.0, doc="lownoise: if > 0, the density term's weight is (dt/tau)^2, capped at 1, "
+        "with tau = density_time sqrt(dp/g), instead of gamma_mixed", ge=0)
     gamma_mixed: float = param(0.05, doc="lownoise: weight of the density term of the mixed "
                                "source", ge=0, le=1)
-    alpha: float = param(1e-9, doc="quasi-compressibility (PPE diagonal alpha/dt^2 p); "
-                         "not used when sound_speed > 0", unit="1/Pa", ge=0)
     sound_speed: float = param(
-        0.0, doc="artificial sound speed c_s of a weakly compressible PPE (0: off, the alpha "
-        "term above): the continuity equation (p^{n+1} - p^n)/(rho c_s^2 dt) = -div u^{n+1} "
-        "adds (p^{n+1} - p^n)/c_s^2 to the PPE (Ikeda et al. 2001 with the pressure of the "
-        "last step, as in weakly compressible MPS, Shakibaeinia & Jin 2010), so an impact "
-        "builds its pressure at the acoustic rate, bounded near rho c_s du, instead of "
-        "rho du dp/dt within one sub-step (the density term is then weighted by "
-        "D/(D + 1/c_s^2), D = dt^2 times the Laplacian's lattice diagonal). It acts where "
-        "c_s dt < dp (short sub-steps, i.e. violent flow). Unstable in still water below "
-        "about 100 m/s at dp = 10 mm, so off by default (solvers/mps/README.md, Limits)",
+        0.0, doc="artificial sound speed c_s of a weakly compressible PPE (Ikeda et al. 2001; "
+        "0: off): an impact's pressure rises at the acoustic rate, to about rho c_s du",
         unit="m/s", ge=0)
     wall_slip: bool = param(
-        False, doc="mixed source: free-slip walls in the velocity divergence (in a pair of a "
-        "fluid and a wall particle only the relative velocity along the wall particle's "
-        "normal counts). Off: the full relative velocity, so fluid sliding at U over the wall "
-        "particles sees a divergence (a few per cent of U/dp) that oscillates with its offset "
-        "along the wall; the PPE rectifies it into a drag and lift on the fluid at the wall, "
-        "which shears and dilates a thin layer (Buchner run-up). Opt-in: with it the Martin & "
-        "Moyce front leads the experiment by 17 % instead of 15 %")
-    clip_negative: bool = param(True, doc="set negative pressures to zero after the solve")
-    collision_distance: float = param(0.5, doc="collision model acts below this distance, in dp",
-                                      ge=0, lt=1)
-    restitution: float = param(0.2, doc="collision restitution coefficient", ge=0, le=1)
+        False, doc="lownoise: free-slip walls in the velocity divergence (of a fluid-wall "
+        "pair's relative velocity only the part along the wall's normal counts)")
     courant: float = param(0.2, doc="sub-step dt <= courant dp / max|u|", gt=0, le=1)
     dt_max: float = param(1e-3, doc="largest sub-step", unit="s", gt=0)
     cg_rtol: float = param(1e-6, doc="relative residual of the pressure solve", gt=0, lt=1)
     cg_maxiter: int = param(300, doc="CG iteration limit (not converged: SolverDiverged)", gt=0)
-    amg_reuse: int = param(100, doc="reuse the AMG hierarchy over this many solves (rebuilt "
-                          "earlier when the CG iteration count doubles)", gt=0)
-    amg_strength: float = param(0.05, doc="strength-of-connection threshold of the AMG "
-                                "aggregation (|a_ij| >= theta sqrt(a_ii a_jj)); 0.05 needs half "
-                                "the CG iterations of 0", ge=0, lt=1)
-    amg_blocks: int = param(1, doc="Gauss-Seidel blocks of the AMG cycle's finest level "
-                            "(Gauss-Seidel within a block, Jacobi between blocks): that level "
-                            "then runs on as many numba threads. The result depends on this "
-                            "number, not on the thread count; 1 is the plain sweep. 2 on 2 "
-                            "idle threads: the solve is 1.5x faster",
-                            ge=1, le=64)
+    amg_blocks: int = param(1, doc="Gauss-Seidel blocks of the AMG cycle's finest level, run "
+                            "on as many numba threads; the result depends on this number, not "
+                            "on the thread count (1: the plain sweep)", ge=1, le=64)
     skin: float = param(0.3, doc="Verlet skin of the neighbour list, in dp", ge=0)
     tank: TankSettings = param(TankSettings(), doc="tank geometry")
     wavemaker: WavemakerSettings = param(WavemakerSettings(), doc="wavemaker")
@@ -255,17 +172,13 @@ class Settings:
         (), doc="(x, z) of pressure probes (mean pressure of the fluid/wall particles within "
         "re_n dp; on a wall put z on the wall's fluid side)", unit="m")
     jitter: float = param(
-        0.0, doc="random displacement of every fluid particle at the start, uniform in "
-        "+-jitter/2 dp in x and z (0: the exact lattice). For ensembles: a run of violent or "
-        "long flow is chaotic in its particles, so one run is one draw (docs/validation.md, "
-        "ensembles)",
+        0.0, doc="random start-up displacement of every fluid particle, uniform in "
+        "+-jitter/2 dp in x and z, for ensembles of runs (0: the exact lattice)",
         ge=0, lt=0.5)
     seed: int = param(0, doc="seed of the random generator of jitter", ge=0)
     probe_sample: Literal["mean", "end"] = param(
-        "mean", doc="what the series 'probe_p' records after each advance (coupling step): "
-        "'mean' the probes' pressure averaged in time over its sub-steps (a transducer "
-        "integrates in time; the sub-steps' pressure noise is not aliased into the output), "
-        "'end' the value after the last sub-step")
+        "mean", doc="what the series 'probe_p' records per coupling step: 'mean' the probes' "
+        "pressure averaged over its sub-steps, 'end' the value after the last sub-step")
 
     def check(self) -> None:
         t = self.tank

@@ -45,6 +45,17 @@ from .matching import fluid_head
 from .pressure import PressureSolver
 from .settings import Settings
 
+# Constants of the scheme
+GAMMA_PLAIN = 0.2          # plain: relaxation of the density source (Koshizuka & Oka 1996)
+ALPHA = 1e-9               # quasi-compressibility in 1/Pa, PPE term alpha rho p (Ikeda et al. 2001)
+SURFACE_DENSITY = 0.97     # free surface if n* < 0.97 n0 (beta, Koshizuka & Oka 1996) and ...
+SURFACE_ASYMMETRY = 0.15   # ... the neighbour asymmetry exceeds 0.15 (flat surface ~0.4, inside 0)
+CORRECTION_MIN = 0.45      # no gradient correction where M's smaller eigenvalue is below this
+COLLISION_DISTANCE = 0.5   # collision model below 0.5 dp (Koshizuka, Nobe & Oka 1998) ...
+RESTITUTION = 0.2          # ... with restitution coefficient 0.2
+AMG_REUSE = 100            # solves per AMG hierarchy (rebuilt earlier when CG iterations double)
+AMG_STRENGTH = 0.05        # strength-of-connection threshold of the AMG aggregation
+
 
 class MPSSolver(Solver):
     """2D Moving Particle Semi-implicit solver (Koshizuka & Oka 1996) with a low-noise option.
@@ -65,18 +76,14 @@ class MPSSolver(Solver):
         # threshold 0, every kernel on the full Verlet list), kept for the test that the fast
         # path agrees with it
         self.reference = bool(reference)
+        # the formulation picks the gradient ('corrected' or 'plain'), the Laplacian kernel
+        # (higher-order or standard) and the PPE source (mixed or density)
         self.lownoise = s.formulation == "lownoise"
-        pick = lambda v, plain, low: (low if self.lownoise else plain) if v == "auto" else v
-        self.grad_mode = {"plain": 0, "symmetric": 1, "offset": 2, "stabilised": 3,
-                          "corrected": 4, "conservative": 5}[
-            pick(s.gradient, "plain", "corrected")]
-        self.mixed_source = pick(s.source, "density", "mixed") == "mixed"
-        hl = pick(s.laplacian, "standard", "higher_order") == "higher_order"
         self.shift_coef = s.shifting
         dp = s.dp
         self.re_n = s.re_n * dp
         self.re_lap = s.re_lap * dp
-        self.ktype_lap = 1 if hl else 0
+        self.ktype_lap = 1 if self.lownoise else 0
         self.n0, lam_n = lattice_constants(self.re_n, 0, dp)
         n0_l, lam_l = lattice_constants(self.re_lap, self.ktype_lap, dp)
         # <lap f> = 2d / (sum_lattice K r^2) sum_j K_ij (f_j - f_i); for K = w this is
@@ -209,10 +216,6 @@ class MPSSolver(Solver):
             rng = np.random.default_rng(s.seed)
             self.pos[fl] += s.jitter * dp * (rng.random((int(fl.sum()), 2)) - 0.5)
         self.ndens = np.zeros(n)
-        self.p_dens = np.zeros(n)     # density_kick = false: the density term's pressure
-        # the density term's pressure solved on its own (density_kick false or its own gradient)
-        self._split_density = self.mixed_source and (not s.density_kick
-                                                     or s.density_gradient == "symmetric")
         self.time = float(t0)
         self.t0 = float(t0)
         self.step_count = 0
@@ -255,11 +258,11 @@ class MPSSolver(Solver):
         self.ncx = int(math.ceil((self.box[1] - self.box[0]) / self.cell)) + 1
         self.ncz = int(math.ceil((self.box[3] - self.box[2]) / self.cell)) + 1
         if self.reference:
-            self.psolver = PressureSolver(s.cg_rtol, s.cg_maxiter, s.amg_reuse, theta=0.0,
+            self.psolver = PressureSolver(s.cg_rtol, s.cg_maxiter, AMG_REUSE, theta=0.0,
                                           engine="scipy")
         else:
-            self.psolver = PressureSolver(s.cg_rtol, s.cg_maxiter, s.amg_reuse,
-                                          theta=s.amg_strength, engine="numba",
+            self.psolver = PressureSolver(s.cg_rtol, s.cg_maxiter, AMG_REUSE,
+                                          theta=AMG_STRENGTH, engine="numba",
                                           blocks=s.amg_blocks)
         self._nl = None
         self._nl_pos = None
@@ -439,15 +442,14 @@ class MPSSolver(Solver):
         return bufs[key]
 
     def _detect_surface(self) -> None:
-        s = self.settings
         n = self.ndens
-        low = n < s.beta * self.n0
+        low = n < SURFACE_DENSITY * self.n0
         very_low = n < 0.8 * self.n0
         cand = low & ~very_low
         surf = very_low.copy()
         if np.any(cand):
             asym = K.neighbour_asymmetry(self.pos, *self._nl_n, self.re_n, cand)
-            surf |= cand & (asym > s.asymmetry)
+            surf |= cand & (asym > SURFACE_ASYMMETRY)
         surf &= self.kind <= K.WALL
         self.surface = surf
 
@@ -563,11 +565,10 @@ class MPSSolver(Solver):
         tic = self._tick("explicit", tic)
         self._refresh_neighbours()
         tic = self._tick("neighbours", tic)
-        if s.collision_distance > 0:
-            dv = K.collision(self.pos, self.vel, self.kind, *self._nl,
-                             s.collision_distance * s.dp, s.restitution)
-            self.vel += dv
-            self.pos += dt * dv
+        dv = K.collision(self.pos, self.vel, self.kind, *self._nl, COLLISION_DISTANCE * s.dp,
+                         RESTITUTION)
+        self.vel += dv
+        self.pos += dt * dv
         tic = self._tick("collision", tic)
         # 2. number density and free surface at r* (positions fixed until the correction)
         self._split_neighbours()
@@ -578,7 +579,7 @@ class MPSSolver(Solver):
         # 3. pressure Poisson equation
         m = self.m
         # quasi-compressibility: alpha rho p^{n+1}, or (p^{n+1} - p^n)/c_s^2 (sound_speed)
-        comp = 1.0 / (s.sound_speed * s.sound_speed) if s.sound_speed > 0 else s.alpha * s.rho
+        comp = 1.0 / (s.sound_speed * s.sound_speed) if s.sound_speed > 0 else ALPHA * s.rho
         args = (self.pos, self.kind, self.surface, m, *self._nl_lap, self.re_lap,
                 self.ktype_lap, dt * dt * self.lap_coef, comp,
                 dt * dt * self.lap_coef * self.n0_lap)
@@ -596,12 +597,11 @@ class MPSSolver(Solver):
         # 1.6 rho c_s U at dt = 2e-4 s instead of rho c_s U, more the shorter the sub-step).
         # Measuring it from the equation-of-state density of p^n instead (rho rel - p^n/c_s^2)
         # made the still-water column oscillate acoustically (hydrostatic RMS error 27 %).
-        gam = s.gamma_mixed if self.mixed_source else s.gamma
-        if self.mixed_source and s.density_time > 0:   # a time scale fixed in sqrt(dp/g)
-            # with the kick the density term is a spring of frequency sqrt(gamma)/dt; without
-            # it a relaxation at the rate gamma/dt: keep that frequency / rate at 1/tau
+        gam = s.gamma_mixed if self.lownoise else GAMMA_PLAIN
+        if self.lownoise and s.density_time > 0:   # a time scale fixed in sqrt(dp/g)
+            # the density term is a spring of frequency sqrt(gamma)/dt: keep it at 1/tau
             q = dt / (s.density_time * math.sqrt(s.dp / s.g))
-            gam = min(1.0, q * q if s.density_kick else q)
+            gam = min(1.0, q * q)
         if s.sound_speed > 0:
             lap_diag = dt * dt * self.lap_coef * self.n0_lap
             drel = s.rho * rel
@@ -609,9 +609,9 @@ class MPSSolver(Solver):
             dens = gam * drel
         else:
             dens = gam * s.rho * rel     # (this operation order keeps results bit for bit)
-        if self.match_idx.size and self.mixed_source and s.matching.near_row_density != 1.0:
+        if self.match_idx.size and self.lownoise and s.matching.near_row_density != 1.0:
             dens[self._near_row()] *= s.matching.near_row_density   # where n counts the row
-        if self.mixed_source:
+        if self.lownoise:
             divk = K.divergence_slip if s.wall_slip else K.divergence
             div = divk(self.pos, self.vel, self.kind, *self._nl_n, self.re_n,
                        self.grad_coef)[:m]
@@ -633,65 +633,23 @@ class MPSSolver(Solver):
                 f"{info.iterations} CG iterations (tolerance {s.cg_rtol:g}, {m} unknowns, "
                 f"{int(self.surface.sum())} free-surface particles)", solver=self.name,
                 time=self.time)
-        split = self._split_density
-        if split:   # the density term's own pressure (same matrix): it moves, does not kick
-            bd = dens.copy()
-            bd[self.surface[:m] | (self.kind[:m] > K.WALL)] = 0.0
-            x0 = self.p_dens[:m].copy()
-            x0[self.surface[:m]] = 0.0
-            pd, info_d = self.psolver.solve(a, bd, x0)
-            if not info_d.converged or not np.all(np.isfinite(pd)):
-                raise SolverDiverged(
-                    f"pressure solve (density part) did not converge: relative residual "
-                    f"{info_d.residual:.3g} after {info_d.iterations} CG iterations",
-                    solver=self.name, time=self.time)
-            self.p_dens[:m] = pd
-            self.p_dens[m:] = 0.0
-            # the velocity's pressure: the divergence part p - p_dens, clipped on its own
-            p_vel = np.zeros_like(self.p)
-            p_vel[:m] = np.maximum(pm - pd, 0.0) if s.clip_negative else pm - pd
-        if s.clip_negative:
-            np.maximum(pm, 0.0, out=pm)
+        np.maximum(pm, 0.0, out=pm)   # negative pressures set to zero
         self.p[:m] = pm
         self.p[m:] = 0.0
         if self.body is not None:   # BODY: load of p^{n+1}, then v^{n+1}
             self.body.respond(self.p, self.pos, dt, self._tank_acceleration(t_new))
         # 4. pressure-gradient correction
-        if self.grad_mode > 0:
+        if self.lownoise:
             self._dummy_pressure()
-        # phat inside the fused kernel; not used by 'conservative'
-        fused = (self.grad_mode == 4 and not self.reference) or self.grad_mode == 5
-        phat = None if fused else K.neighbourhood_minimum(self.pos, self.p, self.kind,
-                                                          *self._nl_n, self.re_n)
-        if split:
-            # p = p_vel + p_dens: the divergence part (its own clip) through the configured
-            # gradient; the density part through the same gradient or the symmetric one, on
-            # the positions only (density_kick = false) or on velocity and positions
-            p_all = self.p
-            self.p = p_vel
-            if self.grad_mode > 0:
-                self._dummy_pressure()
-            phat_v = None if fused else K.neighbourhood_minimum(self.pos, self.p, self.kind,
-                                                                *self._nl_n, self.re_n)
-            dv = -(dt / s.rho) * self._gradient(phat_v)[fl]
-            if s.density_gradient == "symmetric":
-                pdn = self.p_dens.copy()
-                if self.dummy_idx.size:
-                    pdn[self.dummy_idx] = pdn[self.dummy_parent]
-                gd = K.pressure_gradient(self.pos, pdn, pdn, self.kind, *self._nl_n, self.re_n,
-                                         self.grad_coef, 1, K.DUMMY)
-                dd = -(dt / s.rho) * gd[fl]
-            else:
-                self.p = p_all
-                dd = -(dt / s.rho) * self._gradient(phat)[fl] - dv
-            self.p = p_all
-            self.vel[fl] += dv + (dd if s.density_kick else 0.0)
-            self.pos[fl] += dt * (dv + dd)
+            # the fast path's fused kernel computes the neighbourhood minimum itself
+            phat = None if not self.reference else K.neighbourhood_minimum(
+                self.pos, self.p, self.kind, *self._nl_n, self.re_n)
         else:
-            grad = self._gradient(phat)
-            du = -(dt / s.rho) * grad[fl]
-            self.vel[fl] += du
-            self.pos[fl] += dt * du
+            phat = K.neighbourhood_minimum(self.pos, self.p, self.kind, *self._nl_n, self.re_n)
+        grad = self._gradient(phat)
+        du = -(dt / s.rho) * grad[fl]
+        self.vel[fl] += du
+        self.pos[fl] += dt * du
         if self.shift_coef > 0:
             coef = self.shift_coef
             if s.shifting_scale == "displacement":
@@ -716,60 +674,29 @@ class MPSSolver(Solver):
         return slice(0, nf) if fl[:nf].all() else fl
 
     def _gradient(self, phat: np.ndarray | None) -> np.ndarray:
-        """Pressure gradient on the fluid particles (see Settings.gradient); ``phat`` the
-        neighbourhood minimum (None: the fused 'corrected' kernel computes it)."""
+        """Pressure gradient on the fluid particles. plain: ``(d/n0) sum_j (p_j - p_hat_i)
+        e_ij`` over fluid and wall neighbours (Koshizuka & Oka 1996). lownoise ('corrected'):
+        the ``(p_j - p_i)`` sum over fluid, wall and dummy neighbours times the inverse moment
+        matrix (Khayyer & Gotoh 2011), plus the short-range repulsion below dp with its
+        pressure scale at least ``repulsion_floor`` rho g dp; ``phat`` the neighbourhood
+        minimum (None: the fused kernel computes it)."""
         s = self.settings
-        maxkind = K.DUMMY if self.grad_mode > 0 else K.WALL
-        if self.grad_mode == 5:
-            # 'conservative': the symmetric pair form, -D^T p for the PPE's divergence D (so
-            # the pressure does no work on a flow that D sees divergence-free), times the
-            # inverse moment matrix on the free-surface fluid particles, where p_i = 0 and the
-            # pair sum is the one-sided sum (p_j - p_i): exact for a linear field there
-            grad = K.pressure_gradient(self.pos, self.p, self.p, self.kind, *self._nl_n,
-                                       self.re_n, self.grad_coef, 1, maxkind)
-            sf = self.surface & (self.kind == K.FLUID)
-            if np.any(sf):
-                c = K.gradient_correction(self.pos, self.kind, *self._nl_n, self.re_n,
-                                          self.grad_coef, maxkind, s.correction_min, sf)
-                gx = c[:, 0] * grad[:, 0] + c[:, 1] * grad[:, 1]
-                grad[:, 1] = c[:, 1] * grad[:, 0] + c[:, 2] * grad[:, 1]
-                grad[:, 0] = gx
-            return grad
-        if self.grad_mode < 3:
+        if not self.lownoise:
             return K.pressure_gradient(self.pos, self.p, phat, self.kind, *self._nl_n, self.re_n,
-                                       self.grad_coef, self.grad_mode, maxkind)
-        # 'stabilised': (p_j - p_i) over re_n (exact for a linear field on a full
-        # neighbourhood) + short-range repulsion below dp
-        if self.grad_mode == 4 and phat is None:
-            # the fast path: the four kernels below in one pass, bit for bit the same
-            mask = self.kind == K.FLUID
-            if s.correction_on == "surface":
-                mask &= self.surface
+                                       self.grad_coef, K.WALL)
+        floor = s.repulsion_floor * s.rho * s.g * s.dp
+        if phat is None:   # the fast path: the three kernels below in one pass, bit for bit
             return K.corrected_gradient(self.pos, self.p, self.kind, *self._nl_n, self.re_n,
-                                        self.grad_coef, maxkind, s.correction_min, mask, s.dp,
-                                        s.repulsion, s.repulsion_floor * s.rho * s.g * s.dp)
+                                        self.grad_coef, K.DUMMY, CORRECTION_MIN, s.dp, floor)
         grad = K.pressure_gradient(self.pos, self.p, self.p, self.kind, *self._nl_n, self.re_n,
-                                   self.grad_coef, 0, maxkind)
-        if self.grad_mode == 4:
-            mask = self.kind == K.FLUID
-            if s.correction_on == "surface":
-                mask &= self.surface
-            c = K.gradient_correction(self.pos, self.kind, *self._nl_n, self.re_n,
-                                      self.grad_coef, maxkind, s.correction_min, mask)
-            gx = c[:, 0] * grad[:, 0] + c[:, 1] * grad[:, 1]
-            grad[:, 1] = c[:, 1] * grad[:, 0] + c[:, 2] * grad[:, 1]
-            grad[:, 0] = gx
-        # 2 max(repulsion (p_i - p_hat_i), floor): the kernel's max(p_i - p_hat_i, floor) of
-        # the scaled pressures
-        grad += K.short_range_repulsion(
-            self.pos, s.repulsion * self.p, s.repulsion * phat, self.kind, *self._nl_n, s.dp,
-            self.grad_coef, s.repulsion_floor * s.rho * s.g * s.dp, maxkind)
-        if s.surface_gradient and self.grad_mode == 3:
-            sf = self.surface & (self.kind == K.FLUID)
-            if np.any(sf):
-                nrm = K.surface_normal(self.pos, self.kind, *self._nl_n, self.re_n, sf)[sf]
-                gn = (grad[sf] * nrm).sum(1)
-                grad[sf] += gn[:, None] * nrm
+                                   self.grad_coef, K.DUMMY)
+        c = K.gradient_correction(self.pos, self.kind, *self._nl_n, self.re_n, self.grad_coef,
+                                  K.DUMMY, CORRECTION_MIN, self.kind == K.FLUID)
+        gx = c[:, 0] * grad[:, 0] + c[:, 1] * grad[:, 1]
+        grad[:, 1] = c[:, 1] * grad[:, 0] + c[:, 2] * grad[:, 1]
+        grad[:, 0] = gx
+        grad += K.short_range_repulsion(self.pos, self.p, phat, self.kind, *self._nl_n, s.dp,
+                                        self.grad_coef, floor, K.DUMMY)
         return grad
 
     def _dummy_pressure(self) -> None:
@@ -890,7 +817,7 @@ class MPSSolver(Solver):
         counts the matching row or its dummies (rigid vertical columns: the exact motion looks
         compressed there, which the shift, like the density term of `near_row_density`,
         would resist)."""
-        ok = (self.kind == K.FLUID) & ~self.surface & (self.ndens >= self.settings.beta * self.n0)
+        ok = (self.kind == K.FLUID) & ~self.surface & (self.ndens >= SURFACE_DENSITY * self.n0)
         if self.match_idx.size and not self.settings.matching.near_row_shifting:
             ok[self._near_row()] = False
         return ok
@@ -942,8 +869,6 @@ class MPSSolver(Solver):
     def save_state(self):
         st = {k: getattr(self, k).copy() for k in self._STATE}
         st["nl_pos"] = self._nl_pos.copy()
-        if self._split_density:     # only then is p_dens carried from step to step
-            st["p_dens"] = self.p_dens.copy()
         st.update(self.psolver.state())
         st["time"] = float(self.time)
         st["step_count"] = int(self.step_count)
@@ -967,7 +892,6 @@ class MPSSolver(Solver):
             setattr(self, k, np.array(state[k]).copy())
         self.time = float(state["time"])
         self.step_count = int(state["step_count"])
-        self.p_dens = np.array(state.get("p_dens", np.zeros(self.pos.shape[0]))).copy()
         if self.body is not None:   # BODY
             self.body.set_state(state)
         if self.match_idx.size:

@@ -138,11 +138,11 @@ def test_neighbourhood_minimum(cloud):
     np.testing.assert_array_equal(K.neighbourhood_minimum(*args), R.neighbourhood_minimum(*args))
 
 
-@pytest.mark.parametrize("mode,maxkind", [(0, 1), (1, 2), (2, 2)])
-def test_pressure_gradient(cloud, mode, maxkind):
+@pytest.mark.parametrize("maxkind", [1, 2])
+def test_pressure_gradient(cloud, maxkind):
     c = cloud
     phat = R.neighbourhood_minimum(c["pos"], c["p"], c["kind"], *c["nl"], 2.1 * DP)
-    args = (c["pos"], c["p"], phat, c["kind"], *c["nl"], 2.1 * DP, 0.3, mode, maxkind)
+    args = (c["pos"], c["p"], phat, c["kind"], *c["nl"], 2.1 * DP, 0.3, maxkind)
     np.testing.assert_allclose(K.pressure_gradient(*args), R.pressure_gradient(*args),
                                rtol=1e-10, atol=1e-6)
 
@@ -163,16 +163,16 @@ def test_collision(cloud):
 
 
 def test_gradient_of_linear_field_is_exact_on_lattice():
-    """Both gradient models give grad p = (0, -rho g) for a hydrostatic field inside a lattice."""
+    """The gradient sum gives grad p = (0, -rho g) for a hydrostatic field inside a lattice,
+    from the neighbourhood minimum (plain) and from p_i (the corrected gradient's sum)."""
     lat = tank(DP, 0.2, -0.2, 0.0, (0.0, 0.2), 0.0, layers=4)
     pos = lat.pos
     kind = np.zeros(len(pos), np.int8)
     p = 1000 * 9.81 * (0.5 - pos[:, 1])
     ip, ix = K.neighbour_list(pos, kind == 0, -0.1, -0.3, 0.034, 20, 20, 0.034)
     n0, _ = lattice_constants(2.1 * DP, 0, DP)
-    for mode in (0, 1, 2):
-        phat = K.neighbourhood_minimum(pos, p, kind, ip, ix, 2.1 * DP)
-        g = K.pressure_gradient(pos, p, phat, kind, ip, ix, 2.1 * DP, 2 / n0, mode, 2)
+    for phat in (K.neighbourhood_minimum(pos, p, kind, ip, ix, 2.1 * DP), p):
+        g = K.pressure_gradient(pos, p, phat, kind, ip, ix, 2.1 * DP, 2 / n0, 2)
         mid = (np.abs(pos[:, 0] - 0.1) < 0.05) & (np.abs(pos[:, 1] + 0.1) < 0.05)
         np.testing.assert_allclose(g[mid, 1], -9810.0, rtol=1e-10)
         np.testing.assert_allclose(g[mid, 0], 0.0, atol=1e-8)
@@ -198,17 +198,6 @@ def test_short_range_repulsion(cloud):
     a = K.short_range_repulsion(*args)
     np.testing.assert_allclose(a, R.short_range_repulsion(*args), rtol=1e-10, atol=1e-9)
     assert np.abs(a[10]).sum() > 0
-
-
-def test_surface_normal(cloud):
-    c = cloud
-    mask = np.zeros(len(c["pos"]), bool)
-    mask[::3] = True
-    args = (c["pos"], c["kind"], *c["nl"], 2.1 * DP, mask)
-    a = K.surface_normal(*args)
-    np.testing.assert_allclose(a, R.surface_normal(*args), rtol=1e-10, atol=1e-12)
-    nz = np.hypot(a[:, 0], a[:, 1])
-    assert np.allclose(nz[mask & (nz > 0)], 1.0) and np.all(nz[~mask] == 0)
 
 
 @pytest.fixture(scope="module")
@@ -350,12 +339,10 @@ def test_split_neighbour_list_gives_the_same_kernels_bit_for_bit(cloud):
                                                                       re, 0.3))
     ph = K.neighbourhood_minimum(pos, c["p"], kind, *s1, re)
     eq(ph, K.neighbourhood_minimum(pos, c["p"], kind, *nl, re))
-    for mode in (0, 1, 2):
-        eq(K.pressure_gradient(pos, c["p"], ph, kind, *s1, re, 0.3, mode, 2),
-           K.pressure_gradient(pos, c["p"], ph, kind, *nl, re, 0.3, mode, 2))
+    eq(K.pressure_gradient(pos, c["p"], ph, kind, *s1, re, 0.3, 2),
+       K.pressure_gradient(pos, c["p"], ph, kind, *nl, re, 0.3, 2))
     eq(K.short_range_repulsion(pos, c["p"], ph, kind, *s1, DP, 0.3, 5.0, 2),
        K.short_range_repulsion(pos, c["p"], ph, kind, *nl, DP, 0.3, 5.0, 2))
-    eq(K.surface_normal(pos, kind, *s1, re, mask), K.surface_normal(pos, kind, *nl, re, mask))
     eq(K.gradient_correction(pos, kind, *s1, re, 0.3, 2, 0.45, mask),
        K.gradient_correction(pos, kind, *nl, re, 0.3, 2, 0.45, mask))
     for ktype in (0, 1):
@@ -435,7 +422,7 @@ def test_corrected_gradient_is_exact_at_a_free_surface():
     p = 1000 * 9.81 * (0.3 - pos[:, 1]) + 500.0 * pos[:, 0]
     ip, ix = K.neighbour_list(pos, kind == 0, -0.1, -0.3, 0.034, 20, 20, 0.034)
     n0, _ = lattice_constants(2.1 * DP, 0, DP)
-    g = K.pressure_gradient(pos, p, p, kind, ip, ix, 2.1 * DP, 2 / n0, 0, 2)
+    g = K.pressure_gradient(pos, p, p, kind, ip, ix, 2.1 * DP, 2 / n0, 2)
     assert abs(g[top, 1].mean() + 9810.0) > 0.3 * 9810.0          # plain sum: far off
     c = K.gradient_correction(pos, kind, ip, ix, 2.1 * DP, 2 / n0, 2, 0.3, kind == 0)
     gx = c[:, 0] * g[:, 0] + c[:, 1] * g[:, 1]
@@ -444,8 +431,7 @@ def test_corrected_gradient_is_exact_at_a_free_surface():
     np.testing.assert_allclose(gx[top], 500.0, rtol=1e-9)
 
 
-@pytest.mark.parametrize("surface_only", [False, True])
-def test_corrected_gradient_fused_is_the_separate_kernels_bit_for_bit(cloud, surface_only):
+def test_corrected_gradient_fused_is_the_separate_kernels_bit_for_bit(cloud):
     """The one-pass 'corrected' gradient equals, bit for bit, the four kernels the reference
     path calls (minimum, gradient, correction, repulsion), and its twin."""
     c = cloud
@@ -454,23 +440,19 @@ def test_corrected_gradient_fused_is_the_separate_kernels_bit_for_bit(cloud, sur
     ip, ix = K.neighbour_list(pos, c["active"], c["box"][0], c["box"][1], c["rc"], c["ncx"],
                               c["ncz"], c["rc"])
     p, kind = c["p"], c["kind"]
-    re, coef, maxkind, eig, rep, floor = 2.1 * DP, 0.3, 2, 0.45, 1.5, 40.0
+    re, coef, maxkind, eig, floor = 2.1 * DP, 0.3, 2, 0.45, 40.0
     mask = kind == K.FLUID
-    if surface_only:
-        mask &= c["surface"]
-    fused = K.corrected_gradient(pos, p, kind, ip, ix, re, coef, maxkind, eig, mask, DP, rep,
-                                 floor)
+    fused = K.corrected_gradient(pos, p, kind, ip, ix, re, coef, maxkind, eig, DP, floor)
     phat = K.neighbourhood_minimum(pos, p, kind, ip, ix, re)
-    g = K.pressure_gradient(pos, p, p, kind, ip, ix, re, coef, 0, maxkind)
+    g = K.pressure_gradient(pos, p, p, kind, ip, ix, re, coef, maxkind)
     cc = K.gradient_correction(pos, kind, ip, ix, re, coef, maxkind, eig, mask)
     gx = cc[:, 0] * g[:, 0] + cc[:, 1] * g[:, 1]
     g[:, 1] = cc[:, 1] * g[:, 0] + cc[:, 2] * g[:, 1]
     g[:, 0] = gx
-    g += K.short_range_repulsion(pos, rep * p, rep * phat, kind, ip, ix, DP, coef, floor,
-                                 maxkind)
+    g += K.short_range_repulsion(pos, p, phat, kind, ip, ix, DP, coef, floor, maxkind)
     np.testing.assert_array_equal(fused, g)
     np.testing.assert_allclose(fused, R.corrected_gradient(pos, p, kind, ip, ix, re, coef,
-                                                           maxkind, eig, mask, DP, rep, floor),
+                                                           maxkind, eig, DP, floor),
                                rtol=1e-10, atol=1e-9 * np.abs(fused).max())
     assert np.abs(fused[10]).sum() > 0 and np.abs(fused[kind != K.FLUID]).max() == 0
 
@@ -495,7 +477,7 @@ def test_parallel_kernels_give_the_same_bits_on_one_and_two_threads(cloud):
                                   3.1 * DP, 1, 0.7, 1e-3, 1.0)
         nd = K.number_density(c["pos"], ip1, ix1, 2.1 * DP, 0)
         grad = K.corrected_gradient(c["pos"], c["p"], c["kind"], ip1, ix1, 2.1 * DP, 0.3,
-                                    K.DUMMY, 0.45, c["kind"] == K.FLUID, DP, 1.0, 10.0)
+                                    K.DUMMY, 0.45, DP, 10.0)
         return (ip, ix, ip1, ix1, ip2, ix2, *mat, nd, grad)
 
     saved = numba.get_num_threads()

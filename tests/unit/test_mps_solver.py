@@ -6,6 +6,7 @@ import pytest
 import cosim
 from cosim.config import build_settings
 from solvers.mps import MPSSolver, Settings
+from tests.conftest import run_cosim
 
 SMALL = {"dp": 0.025, "tank": {"length": 0.25, "depth": 0.2, "wall_height": 0.05}}
 
@@ -26,6 +27,36 @@ def test_plugin_contract():
         build_settings(Settings, {"dpp": 0.01})
     with pytest.raises(cosim.SettingsError, match="water_x1"):
         build_settings(Settings, {"tank": {"length": 1.0, "water_x1": 2.0}})
+
+
+# scheme choices that are constants of the solver, not settings (solvers/mps/solver.py)
+NOT_SETTINGS = ("gradient", "correction_min", "correction_on", "repulsion", "surface_gradient",
+                "laplacian", "source", "beta", "asymmetry", "gamma", "density_kick",
+                "density_gradient", "alpha", "clip_negative", "collision_distance",
+                "restitution", "amg_reuse", "amg_strength")
+
+
+@pytest.mark.parametrize("key", NOT_SETTINGS)
+def test_scheme_constants_are_rejected_as_unknown_keys(key):
+    with pytest.raises(cosim.SettingsError, match=f"key '{key}': unknown key"):
+        build_settings(Settings, {key: 1})
+
+
+def test_a_case_setting_a_scheme_constant_stops_with_one_line(write_case):
+    case = write_case("[case]\nt_end = 0.01\ndt = 0.01\n[solvers.tank]\ntype = \"mps\"\n"
+                      "dp = 0.025\ngradient = \"symmetric\"\n[solvers.tank.tank]\n"
+                      "length = 0.25\ndepth = 0.2\nwall_height = 0.05\n")
+    r = run_cosim("check", str(case))
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert str(case) in r.stderr and "solvers.tank.gradient" in r.stderr, r.stderr
+
+
+def test_settings_live_in_their_own_module():
+    import solvers.mps.settings
+
+    assert Settings is solvers.mps.settings.Settings
+    assert MPSSolver.Settings is Settings
 
 
 def test_nan_stops_with_what_and_where():
@@ -131,7 +162,7 @@ def test_case_files_hold_valid_settings(case):
 @pytest.mark.parametrize("formulation", ["lownoise", "plain"])
 def test_fast_path_matches_reference_path(formulation):
     """A 0.1 s dam break (dp = 20 mm, 100 steps) on the fast path (split neighbour lists,
-    numba CG with the AMG cycle, strength threshold amg_strength) against the reference path
+    numba CG with the AMG cycle, strength threshold 0.05) against the reference path
     (full lists, scipy CG with pyamg's cycle, threshold 0). Both stop the CG at the same
     relative residual cg_rtol, so they may differ by what that tolerance leaves open: we
     measure that as the change of the reference run when cg_rtol is halved (about 1e-7 dp in

@@ -56,19 +56,3 @@ def test_per_substep_density_term_grows_with_shorter_substeps():
     coarse, fine = _peak_rms({}, 1e-3), _peak_rms({}, 2.5e-4)
     assert fine >= 1.8 * coarse, f"{1e3 * coarse:.1f} -> {1e3 * fine:.1f} mm/s"
 
-
-def _one_step(settings: dict):
-    m, fl = _perturbed_tank(settings)
-    m.advance(1e-3)
-    return m.pos[fl].copy(), m.vel[fl].copy()
-
-
-def test_density_kick_false_moves_like_the_kick_but_keeps_it_out_of_the_velocity():
-    """One sub-step from the same disturbed state: the positions agree (one pressure, split in
-    two solves; to the CG tolerance), the velocities differ by the density part, which is of
-    the order gamma (n*-n0)/n0 dp/dt (4 % density errors: ~40 mm/s)."""
-    pos_k, vel_k = _one_step({})
-    pos_n, vel_n = _one_step({"density_kick": False})
-    assert np.abs(pos_k - pos_n).max() < 1e-4 * DP
-    dv = np.sqrt(((vel_k - vel_n) ** 2).sum(1).mean())
-    assert dv > 0.01, f"RMS velocity difference {1e3 * dv:.2f} mm/s"

@@ -10,10 +10,9 @@ max |u| <= 0.05 sqrt(g dp) (15.7 mm/s at dp = 10 mm) and RMS <= 0.01 sqrt(g dp) 
 moment matrix, Khayyer & Gotoh 2011, plus the short-range repulsion). Measured:
 max 10.0 mm/s, RMS 1.4 mm/s.
 
-``test_uncorrected_gradient_is_not_quiet`` shows that the test can fail: the same tank with the
-'stabilised' gradient reaches max 78 mm/s, RMS 19 mm/s within 1 s (the free
-surface's top row, with half its support, has a negative sideways stiffness under the plain
-p_j - p_i sum and slides over the row below).
+``test_plain_formulation_is_not_quiet`` shows that the test can fail: the same tank with
+``formulation = "plain"`` (Koshizuka & Oka 1996: the uncorrected gradient, the density source)
+reaches max 346 mm/s, RMS 99 mm/s within 1 s.
 """
 
 import math
@@ -35,6 +34,6 @@ def test_corrected_gradient_keeps_still_water_quiet():
     assert urms <= 0.01 * SCALE, f"rms |u| {1e3 * urms:.1f} mm/s"
 
 
-def test_uncorrected_gradient_is_not_quiet():
-    umax, urms = _speeds({"gradient": "stabilised"})
+def test_plain_formulation_is_not_quiet():
+    umax, urms = _speeds({"formulation": "plain"})
     assert umax > 0.1 * SCALE and urms > 0.02 * SCALE
