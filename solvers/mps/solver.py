@@ -49,7 +49,7 @@ from .settings import Settings
 GAMMA_PLAIN = 0.2          # plain: relaxation of the density source (Koshizuka & Oka 1996)
 ALPHA = 1e-9               # quasi-compressibility in 1/Pa, PPE term alpha rho p (Ikeda et al. 2001)
 SURFACE_DENSITY = 0.97     # free surface if n* < 0.97 n0 (beta, Koshizuka & Oka 1996) and ...
-SURFACE_ASYMMETRY = 0.15   # ... the neighbour asymmetry exceeds 0.15 (flat surface ~0.4, inside 0)
+SURFACE_ASYMMETRY = 0.15   # ... neighbour asymmetry > 0.15 (auxiliary test, Khayyer et al. 2009)
 CORRECTION_MIN = 0.45      # no gradient correction where M's smaller eigenvalue is below this
 COLLISION_DISTANCE = 0.5   # collision model below 0.5 dp (Koshizuka, Nobe & Oka 1998) ...
 RESTITUTION = 0.2          # ... with restitution coefficient 0.2
