@@ -46,57 +46,34 @@ class MatchingSettings:
     """What the matching row reports as its pressure ``p`` (only with tank.bottom = 'matching')."""
 
     pressure: Literal["fluid", "fit", "wall"] = param(
-        "fluid", doc="'fluid': kernel-weighted mean of P/rho + g z of the fluid particles near "
-        "each matching particle (hydrostatic extrapolation to it); 'fit': weighted "
-        "least-squares plane of P/rho + g z over the same particles, evaluated at the "
-        "matching particle (linear extrapolation); 'wall': the matching particles' own PPE "
-        "pressure")
+        "fluid", doc="'fluid': kernel-weighted mean of P/rho + g z of the fluid near each "
+        "matching particle; 'fit': a weighted least-squares plane of it, evaluated there; "
+        "'wall': the matching particles' own PPE pressure")
     radius: float = param(3.1, doc="radius of the fluid average, in dp", gt=1, le=6)
     head_slope: Literal["acceleration", "none"] = param(
-        "acceleration", doc="'acceleration': each fluid particle's head is carried down to "
-        "the row with the vertical gradient dq/dz = -a of the linear momentum equation, a the "
-        "row's vertical acceleration (the fluid next to a wall accelerates with it): q_i = "
-        "mean of q_j + a_i (z_j - z_i); 'none': q_j as it is (the hydrostatic extrapolation "
-        "of P alone: the head of the fluid ~1.7 dp above the row, +13-20 % for the 1.5 m wave "
-        "at dp = 20 mm). Only with pressure = 'fluid'")
+        "acceleration", doc="'acceleration': each fluid particle's head carried down to the "
+        "row with dq/dz = -a, a the row's vertical acceleration; 'none': as it is (only with "
+        "pressure = 'fluid')")
     head_level: Literal["row", "line"] = param(
-        "row", doc="where the reported head is evaluated: 'row' at each matching particle's "
-        "current height z = -depth + zeta; 'line' on the fixed matching line z = -depth, where "
-        "the lower region's phi lives: q + a zeta, the head carried from the row to the line "
-        "with the same slope dq/dz = -a (a the row's vertical acceleration of the last "
-        "sub-step; with sample = 'mean' its mean over the coupling step). The row's head "
-        "differs from the line's by -zeta a, whose period mean omega^2 <zeta^2> is second "
-        "order like the kinetic head ke and largest where the row oscillates most (under the "
-        "plunger: +0.014 m^2/s^2 at x = 0 against +0.004 at x > 0.5 m, dp = 5 mm), so 'row' "
-        "hands the lower region a head biased high there and the row sinks")
+        "row", doc="where the head is reported: 'row' at each matching particle's current "
+        "height -depth + zeta; 'line' on the fixed line z = -depth (q + a zeta), where the "
+        "lower region's phi lives")
     row_velocity: Literal["hold", "ramp", "extrapolate"] = param(
-        "hold", doc="the row's velocity over a coupling step from the u_z handed to it: "
-        "'hold' that value over the whole step (its change falls in the first sub-step, an "
-        "impulse); 'ramp' linear in time from the previous step's value to it (no impulse, "
-        "one step late); 'extrapolate' linear from it with the slope of the last two values "
-        "(no impulse, no delay)")
+        "hold", doc="the row's velocity over a coupling step: 'hold' the u_z handed to it "
+        "(an impulse at the step's start); 'ramp' linear from the previous value (one step "
+        "late); 'extrapolate' linear with the slope of the last two values")
     near_row_density: float = param(
-        1.0, doc="factor on the density term of the mixed PPE source (gamma_mixed (n* - n0)/n0) "
-        "(mixed source only) on the PPE rows whose number density counts a particle of the "
-        "matching group (the row "
-        "and the fluid within re_n of it or its dummies); 1: as everywhere else. The row and "
-        "its dummies move as rigid vertical columns and do not share the fluid's strain: under "
-        "the exact motion of a wave n/n0 - 1 there is -0.28 / -0.17 / -0.08 times the vertical "
-        "strain at the row (row, fluid layers 1 / 2), which the density term (scale gamma "
-        "dp^2/dt^2) resists; with 0 the fluid next to a still row drifts to n/n0 - 1 = -1 %. "
-        "The case (b) files of the wave channel set 0 (docs/validation.md)", ge=0, le=1)
+        1.0, doc="factor on the mixed source's density term on the PPE rows whose number "
+        "density counts the matching row or its dummies (their rigid columns do not share "
+        "the fluid's strain); 1: as everywhere else", ge=0, le=1)
     near_row_shifting: bool = param(
-        False, doc="particle shifting (MPS shifting > 0) also on the fluid whose number density "
-        "counts a particle of the matching group (the fluid within re_n of the row or its "
-        "dummies, the rows near_row_density scales); false: no shift there. The shift is "
-        "driven by the same number-density deviation the density term resists, which the "
-        "row's rigid columns give the exact motion (docs/validation.md)")
+        False, doc="particle shifting also on the fluid whose number density counts the "
+        "matching row or its dummies (the rows near_row_density scales); false: no shift "
+        "there")
     sample: Literal["mean", "end"] = param(
-        "mean", doc="'mean': p and ke averaged over the sub-steps of each advance (the "
-        "coupling step); 'end': their values after the last sub-step. The row's velocity is "
-        "held over a coupling step and changes at its start, so the fluid's response to the "
-        "row's acceleration (its added-mass pressure) is an impulse in the first sub-step, "
-        "which the end value misses")
+        "mean", doc="'mean': p and ke averaged over the sub-steps of each coupling step (the "
+        "added-mass impulse of the first sub-step included); 'end': their values after the "
+        "last sub-step")
 
 
 @dataclass
