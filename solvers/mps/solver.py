@@ -1,4 +1,4 @@
-"""The MPS solver plugin: settings, state, time step, boundaries and output.
+"""The MPS solver plugin: state, time step, boundaries and output (settings: ``settings.py``).
 
 Semi-implicit fractional step of Koshizuka & Oka (1996), per sub-step dt:
 
@@ -19,14 +19,12 @@ from __future__ import annotations
 
 import math
 import time as _time
-from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
 
-from cosim import Boundary, Interface, SettingsError, Solver, SolverDiverged
-from cosim.config import param, settings_class
-from cosim.signals import Signal, SignalSettings
+from cosim import Boundary, Interface, Solver, SolverDiverged
+from cosim.signals import Signal
 from cosim.solver import Estimate, Extent, Geometry, RecordedInput
 from cosim.waves import oscillation, sloshing_frequency
 
@@ -43,308 +41,20 @@ from .geometry import (
     tank,
     tank_counts,
 )
-from .matching import MatchingSettings, fluid_head
+from .matching import fluid_head
 from .pressure import PressureSolver
+from .settings import Settings
 
-
-@settings_class
-class TankSettings:
-    """Rectangular tank: x in [0, length], still water z = water_level; bottom at z = -depth."""
-
-    length: float = param(1.0, doc="tank length (inner, wall to wall)", unit="m", gt=0)
-    depth: float = param(0.5, doc="z = -depth is the bottom wall, or the matching row when "
-                         "bottom = 'matching'", unit="m", gt=0)
-    water_level: float = param(0.0, doc="initial free surface z", unit="m")
-    water_x0: float = param(0.0, doc="left end of the initial water", unit="m", ge=0)
-    water_x1: float = param(-1.0, doc="right end of the initial water (< 0: the tank length)",
-                            unit="m")
-    wall_height: float = param(0.2, doc="height of the walls above the initial free surface",
-                               unit="m", gt=0)
-    bottom: Literal["wall", "matching"] = param(
-        "wall", doc="'wall': fixed bottom; 'matching': a row of particles on z = -depth moving "
-        "vertically with the velocity given by set_interface('matching', ...) (the hybrid's "
-        "upper region; the end walls move vertically with it)")
-
-
-@settings_class
-class WavemakerSettings:
-    """Prescribed-motion wavemaker at the left end; motion s(t) = cosim.waves.oscillation."""
-
-    kind: Literal["none", "plunger", "piston", "flap"] = param(
-        "none", doc="'plunger': a box x in [0, plunger_width], bottom at plunger_draft below "
-        "the still water, moving vertically; 'piston': the left wall moving horizontally; "
-        "'flap': the left wall rotating about its foot (amplitude in rad)")
-    amplitude: float = param(0.03, doc="motion amplitude (m; rad for the flap)", ge=0)
-    period: float = param(1.0, doc="motion period", unit="s", gt=0)
-    ramp_periods: float = param(2.0, doc="start-up ramp duration in periods", ge=0)
-    plunger_width: float = param(0.25, doc="plunger box width", unit="m", gt=0)
-    plunger_draft: float = param(0.08, doc="depth of the plunger's flat bottom at rest",
-                                 unit="m", gt=0)
-
-
-@settings_class
-class SwaySettings:
-    """Forced horizontal motion of the whole tank X(t): the sinusoid ``oscillation(t,
-    amplitude, period, ramp)`` (cosim.waves), or a recorded displacement ``signal``
-    (cosim.signals; X'' is its spline's second derivative). Computed in the tank frame with
-    the inertial acceleration -X''(t)."""
-
-    amplitude: float = param(0.0, doc="sway amplitude (0: no motion)", unit="m", ge=0)
-    period: float = param(1.0, doc="sway period", unit="s", gt=0)
-    ramp_periods: float = param(0.0, doc="start-up ramp in periods", ge=0)
-    cycles: float = param(0.0, doc="stop the motion after this many periods (0: never); "
-                          "a whole number after the ramp stops it where the acceleration is "
-                          "zero (free sloshing afterwards)", ge=0)
-    signal: SignalSettings = param(SignalSettings(), doc="the displacement X(t) from a "
-                                   "recorded signal (file, column, scale, t_shift, lowpass, "
-                                   "ramp) instead of the sinusoid; amplitude must then be 0")
-    start: Literal["tank", "lab"] = param(
-        "tank", doc="the fluid at the start: 'tank' at rest in the tank (moving with it at "
-        "X'(0)); 'lab' at rest in the laboratory (tank-frame velocity -X'(0)), as when a tank "
-        "at rest starts moving at X'(0), e.g. X = A sin(omega t) without a ramp")
-
-    def check(self) -> None:
-        if self.signal.file and self.amplitude != 0.0:
-            raise SettingsError("give either the sinusoid's amplitude or a signal, not both",
-                                key="amplitude")
-        if self.signal.file and self.cycles != 0.0:
-            raise SettingsError("applies to the sinusoid only; end a recorded signal's motion "
-                                "in its file", key="cycles")
-
-
-@settings_class
-class InitialSettings:
-    """The fluid's motion at the start: at rest, or a linear standing wave (sloshing mode n)
-    ``eta = amplitude cos(k x) sin(omega t)``, ``k = n pi / L``, ``omega^2 = g k tanh(k h)``,
-    started at t = 0, its flat phase, with the velocity of its potential
-    ``phi = (g a / omega) cos(k x) cosh(k (z + h)) / cosh(k h) cos(omega t)``: a lattice holds
-    no curved surface without a staircase of whole particles or a density error (which the
-    pressure solve would undo), so the wave starts flat and reaches its crest a quarter period
-    later (fnbem's ``initial.kind = "standing"`` starts at the crest)."""
-
-    kind: Literal["still", "standing_flat"] = param(
-        "still", doc="'still': the fluid at rest (in the tank); 'standing_flat': the velocity "
-        "of a linear standing wave at its flat phase (free-decay tests)")
-    mode: int = param(1, doc="sloshing mode n of the standing wave", ge=1)
-    amplitude: float = param(0.0, doc="standing-wave amplitude a (the crest a quarter period "
-                             "after the start)", unit="m", ge=0)
-
-
-@settings_class
-class DampingSettings:
-    """Damping zone (docs/references.md, MPS): each step ``u *= max(0, 1 - dt R x_rel^2)``, x_rel
-    from 0 at x_start to 1 at x_end."""
-
-    x_start: float = param(0.0, doc="start of the zone (x_end <= x_start: no zone)", unit="m")
-    x_end: float = param(0.0, doc="end of the zone", unit="m")
-    strength: float = param(10.0, doc="R", unit="1/s", ge=0)
-
-
-@settings_class
-class Settings:
-    """Settings of the 2D MPS solver (all SI)."""
-
-    dp: float = param(0.01, doc="particle spacing", unit="m", gt=0)
-    rho: float = param(1000.0, doc="density", unit="kg/m^3", gt=0)
-    nu: float = param(1e-6, doc="kinematic viscosity", unit="m^2/s", ge=0)
-    g: float = param(9.81, doc="gravity (acts in -z)", unit="m/s^2", ge=0)
-    formulation: Literal["plain", "lownoise"] = param(
-        "lownoise", doc="'plain': Koshizuka & Oka (1996) density source, standard Laplacian and "
-        "gradient; 'lownoise': momentum-conserving gradient (after Khayyer & Gotoh 2008), "
-        "higher-order Laplacian (Khayyer & Gotoh 2010) and mixed "
-        "divergence/density source with quasi-compressibility (Tanaka & Masunaga 2010); the "
-        "gradient, Laplacian and source can each be overridden below")
-    gradient: Literal["auto", "plain", "symmetric", "offset", "stabilised", "corrected",
-                      "conservative"] = param(
-        "auto", doc="override the formulation's gradient: 'plain' (p_j - p_hat_i), "
-        "'symmetric' (p_i + p_j, momentum-conserving), 'offset' (p_i + p_j - 2 p_hat_i), "
-        "'stabilised' (p_j - p_i plus a repulsion acting below dp only, see repulsion; "
-        "stable on the square lattice in still water), 'corrected' ('stabilised' with the "
-        "(p_j - p_i) sum multiplied by the inverse moment matrix of Khayyer & Gotoh 2011: exact "
-        "for a linear field on a truncated neighbourhood such as the free surface; the lownoise "
-        "default); 'conservative' ('symmetric', the negative adjoint of the PPE's divergence, "
-        "with the inverse moment matrix applied on the free-surface particles only, where p_i "
-        "= 0 and the pair sum is the one-sided (p_j - p_i) sum); the last five give the dummies "
-        "a pressure")
-    correction_min: float = param(0.45, doc="'corrected' gradient: no correction where the "
-                                  "moment matrix's smaller eigenvalue is below this (1 on the "
-                                  "full lattice, 0.5 on a flat free surface, 0 for collinear "
-                                  "neighbours)", ge=0, lt=1)
-    correction_on: Literal["all", "surface"] = param(
-        "all", doc="'corrected' gradient: correct every fluid particle, or only the "
-        "free-surface ones (whose support is truncated)")
-    repulsion: float = param(1.0, doc="'stabilised'/'corrected' gradient: the short-range "
-                             "repulsion is 2 max(repulsion (p_i - p_hat_i), floor) "
-                             "sum_(r<dp) (dp/r - 1) e_ij/r_ij; this is its factor on the "
-                             "pressure difference (in units of the offset form's; 4 throws the "
-                             "fluid off the wall at dam-break impacts)", gt=0)
-    repulsion_floor: float = param(8.0, doc="'stabilised'/'corrected' gradient: lower bound "
-                                   "of the repulsion's pressure scale, in rho g dp (sets it "
-                                   "in still water and on the free surface, where p = 0)", ge=0)
-    surface_gradient: bool = param(True, doc="free-surface fluid particles: add the normal "
-                                   "part of the pressure gradient once more (the one-sided sum "
-                                   "gives half the normal gradient of a linear field: the top "
-                                   "row has half its support); only with 'stabilised'")
-    laplacian: Literal["auto", "standard", "higher_order"] = param(
-        "auto", doc="override the formulation's Laplacian kernel: 'standard' w(r), "
-        "'higher_order' 3 re/r^3 (Khayyer & Gotoh 2010)")
-    source: Literal["auto", "density", "mixed"] = param(
-        "auto", doc="override the formulation's PPE source: 'density' (gamma (n*-n0)/n0), "
-        "'mixed' (velocity divergence + gamma_mixed (n*-n0)/n0)")
-    shifting: float = param(0.0, doc="particle-shifting coefficient D (displacement "
-                            "-D dp sum (dp/r)^2 e_ij per step on particles off the free "
-                            "surface; 0: off; 0.01, or 0.05 with shifting_scale "
-                            "'displacement', keeps thin jets whole)", ge=0, le=0.05)
-    shifting_scale: Literal["spacing", "displacement"] = param(
-        "spacing", doc="what the shifting coefficient multiplies: 'spacing' (dp, as above) or "
-        "'displacement' (the largest fluid displacement of the sub-step, max|u| dt: Xu, "
-        "Stansby & Laurence 2009; no shift in still water)")
-    re_n: float = param(2.1, doc="radius for number density and gradient, in dp", gt=1, le=4)
-    re_lap: float = param(3.1, doc="radius for the Laplacian, in dp", gt=1, le=4.5)
-    beta: float = param(0.97, doc="free surface if n* < beta n0 ...", gt=0, lt=1)
-    asymmetry: float = param(0.15, doc="... and the neighbour asymmetry |F| exceeds this "
-                             "(0..1, ~0.4 on a flat surface, ~0 inside); particles with "
-                             "n* < 0.8 n0 are surface whatever |F|", ge=0, le=1)
-    gamma: float = param(0.2, doc="plain: relaxation of the density source", gt=0, le=1)
-    density_time: float = param(
-        0.0, doc="mixed source: if > 0, the density term's weight is set from a time "
-        "tau = density_time sqrt(dp/g) instead of gamma_mixed: (dt/tau)^2 with density_kick "
-        "(the term is then a spring of frequency sqrt(gamma)/dt = 1/tau, whatever the "
-        "sub-step), dt/tau without (a relaxation at the rate 1/tau); capped at 1. gamma_mixed "
-        "= 0.05 at dp = 20 mm, dt = 1 ms (and dp = 5 mm, dt = 0.5 ms) is 0.099 with the kick, "
-        "0.44 without", ge=0)
-    density_kick: bool = param(
-        True, doc="mixed source: the density term's pressure acts on the velocity as well as "
-        "on the positions (true); false: it only moves the "
-        "particles (one more solve with the same matrix), so the density correction puts no "
-        "velocity of order gamma (n*-n0)/n0 dp/dt into the fluid")
-    density_gradient: Literal["same", "symmetric"] = param(
-        "same", doc="mixed source: the gradient the density term's pressure acts through: "
-        "'same' (the configured gradient, one pressure), or 'symmetric' (its own solve; the "
-        "momentum-conserving pair form, -D^T of the PPE divergence, so the density term's "
-        "restoring pressure does no net work round a cycle; the divergence part keeps the "
-        "configured gradient)")
-    gamma_mixed: float = param(0.05, doc="lownoise: weight of the density term of the mixed "
-                               "source", ge=0, le=1)
-    alpha: float = param(1e-9, doc="quasi-compressibility (PPE diagonal alpha/dt^2 p); "
-                         "not used when sound_speed > 0", unit="1/Pa", ge=0)
-    sound_speed: float = param(
-        0.0, doc="artificial sound speed c_s of a weakly compressible PPE (0: off, the alpha "
-        "term above): the continuity equation (p^{n+1} - p^n)/(rho c_s^2 dt) = -div u^{n+1} "
-        "adds (p^{n+1} - p^n)/c_s^2 to the PPE (Ikeda et al. 2001 with the pressure of the "
-        "last step, as in weakly compressible MPS, Shakibaeinia & Jin 2010), so an impact "
-        "builds its pressure at the acoustic rate, bounded near rho c_s du, instead of "
-        "rho du dp/dt within one sub-step (the density term is then weighted by "
-        "D/(D + 1/c_s^2), D = dt^2 times the Laplacian's lattice diagonal). It acts where "
-        "c_s dt < dp (short sub-steps, i.e. violent flow). Unstable in still water below "
-        "about 100 m/s at dp = 10 mm, so off by default (solvers/mps/README.md, Limits)",
-        unit="m/s", ge=0)
-    wall_slip: bool = param(
-        False, doc="mixed source: free-slip walls in the velocity divergence (in a pair of a "
-        "fluid and a wall particle only the relative velocity along the wall particle's "
-        "normal counts). Off: the full relative velocity, so fluid sliding at U over the wall "
-        "particles sees a divergence (a few per cent of U/dp) that oscillates with its offset "
-        "along the wall; the PPE rectifies it into a drag and lift on the fluid at the wall, "
-        "which shears and dilates a thin layer (Buchner run-up). Opt-in: with it the Martin & "
-        "Moyce front leads the experiment by 17 % instead of 15 %")
-    clip_negative: bool = param(True, doc="set negative pressures to zero after the solve")
-    collision_distance: float = param(0.5, doc="collision model acts below this distance, in dp",
-                                      ge=0, lt=1)
-    restitution: float = param(0.2, doc="collision restitution coefficient", ge=0, le=1)
-    courant: float = param(0.2, doc="sub-step dt <= courant dp / max|u|", gt=0, le=1)
-    dt_max: float = param(1e-3, doc="largest sub-step", unit="s", gt=0)
-    cg_rtol: float = param(1e-6, doc="relative residual of the pressure solve", gt=0, lt=1)
-    cg_maxiter: int = param(300, doc="CG iteration limit (not converged: SolverDiverged)", gt=0)
-    amg_reuse: int = param(100, doc="reuse the AMG hierarchy over this many solves (rebuilt "
-                          "earlier when the CG iteration count doubles)", gt=0)
-    amg_strength: float = param(0.05, doc="strength-of-connection threshold of the AMG "
-                                "aggregation (|a_ij| >= theta sqrt(a_ii a_jj)); 0.05 needs half "
-                                "the CG iterations of 0", ge=0, lt=1)
-    amg_blocks: int = param(1, doc="Gauss-Seidel blocks of the AMG cycle's finest level "
-                            "(Gauss-Seidel within a block, Jacobi between blocks): that level "
-                            "then runs on as many numba threads. The result depends on this "
-                            "number, not on the thread count; 1 is the plain sweep. 2 on 2 "
-                            "idle threads: the solve is 1.5x faster",
-                            ge=1, le=64)
-    skin: float = param(0.3, doc="Verlet skin of the neighbour list, in dp", ge=0)
-    tank: TankSettings = param(TankSettings(), doc="tank geometry")
-    wavemaker: WavemakerSettings = param(WavemakerSettings(), doc="wavemaker")
-    sway: SwaySettings = param(SwaySettings(), doc="forced tank motion")
-    initial: InitialSettings = param(InitialSettings(), doc="the fluid's motion at the start "
-                                     "(still or a standing wave)")
-    damping: DampingSettings = param(DampingSettings(), doc="damping zone")
-    matching: MatchingSettings = param(MatchingSettings(), doc="matching row's pressure "
-                                       "(hybrid; see solvers/mps/matching.py)")
-    body: B.BodySettings = param(B.BodySettings(), doc="floating rigid body (see "
-                                 "solvers/mps/body.py)")
-    gauges: tuple[float, ...] = param((), doc="x of wave gauges (free-surface elevation)",
-                                      unit="m")
-    probes: tuple[tuple[float, float], ...] = param(
-        (), doc="(x, z) of pressure probes (mean pressure of the fluid/wall particles within "
-        "re_n dp; on a wall put z on the wall's fluid side)", unit="m")
-    jitter: float = param(
-        0.0, doc="random displacement of every fluid particle at the start, uniform in "
-        "+-jitter/2 dp in x and z (0: the exact lattice). For ensembles: a run of violent or "
-        "long flow is chaotic in its particles, so one run is one draw (docs/validation.md, "
-        "ensembles)",
-        ge=0, lt=0.5)
-    seed: int = param(0, doc="seed of the random generator of jitter", ge=0)
-    probe_sample: Literal["mean", "end"] = param(
-        "mean", doc="what the series 'probe_p' records after each advance (coupling step): "
-        "'mean' the probes' pressure averaged in time over its sub-steps (a transducer "
-        "integrates in time; the sub-steps' pressure noise is not aliased into the output), "
-        "'end' the value after the last sub-step")
-
-    def check(self) -> None:
-        t = self.tank
-        x1 = t.length if t.water_x1 < 0 else t.water_x1
-        if x1 > t.length + 1e-12 or x1 <= t.water_x0:
-            raise SettingsError(f"water must lie in [0, {t.length}] m with water_x0 < water_x1, "
-                                f"got [{t.water_x0}, {x1}]", key="tank.water_x1")
-        if t.water_level <= -t.depth + 2 * self.dp:
-            raise SettingsError(f"water level {t.water_level} m leaves less than two particle "
-                                f"layers above the bottom z = {-t.depth} m", key="tank.water_level")
-        def spacings(value: float, key: str, what: str, half: bool = False) -> None:
-            # The lattice fills whole cells of side dp: a size that is not a whole number of
-            # spacings (half-integer for the fluid above a matching row) would be rounded
-            # silently, e.g. the free surface put up to one spacing low.
-            n = value / self.dp - (0.5 if half else 0.0)
-            if abs(n - round(n)) > 1e-6:
-                lo, hi = (np.floor(n) + (0.5 if half else 0.0)) * self.dp, \
-                    (np.ceil(n) + (0.5 if half else 0.0)) * self.dp
-                raise SettingsError(
-                    f"{what} = {value:g} m is {value / self.dp:g} particle spacings of dp = "
-                    f"{self.dp:g} m; it must be a whole number{' plus a half' if half else ''} "
-                    f"(e.g. {lo:.6g} or {hi:.6g} m), or the lattice would round it", key=key)
-
-        spacings(t.length, "tank.length", "tank length")
-        # fluid cells stand on the bottom wall's face (whole spacings), or start one spacing
-        # above the matching row's centre on z = -depth (a whole number plus a half)
-        spacings(t.depth + t.water_level, "tank.water_level",
-                 "the water depth (depth + water_level)", half=t.bottom == "matching")
-        if t.length < 4 * self.dp:
-            raise SettingsError("tank shorter than 4 particle spacings", key="tank.length")
-        if self.re_lap < self.re_n:
-            raise SettingsError("re_lap must be >= re_n", key="re_lap")
-        w = self.wavemaker
-        if w.kind == "plunger" and w.plunger_width >= t.length:
-            raise SettingsError("the plunger box is wider than the tank",
-                                key="wavemaker.plunger_width")
-        if w.kind != "none" and t.bottom == "matching" and w.kind != "plunger":
-            raise SettingsError("piston/flap need a fixed bottom; use a plunger with a matching "
-                                "bottom", key="wavemaker.kind")
-        d = self.damping
-        if d.x_end > d.x_start and (d.x_start < 0 or d.x_end > t.length):
-            raise SettingsError("damping zone must lie inside the tank", key="damping.x_end")
-        if self.density_time > 0 and self.g == 0:
-            raise SettingsError("density_time is in units of sqrt(dp/g) and needs g > 0",
-                                key="density_time")
-        if self.initial.kind == "standing_flat" and (
-                t.bottom != "wall" or t.water_x0 > 0 or x1 < t.length - 1e-12):
-            raise SettingsError("a standing wave needs the water over the whole tank on a "
-                                "fixed bottom (tank.water_x0 = 0, water_x1 < 0, bottom = "
-                                "'wall')", key="initial.kind")
-        B.check_in_tank(self)   # BODY
+# Constants of the scheme
+GAMMA_PLAIN = 0.2          # plain: relaxation of the density source (Koshizuka & Oka 1996)
+ALPHA = 1e-9               # quasi-compressibility in 1/Pa, PPE term alpha rho p (Ikeda et al. 2001)
+SURFACE_DENSITY = 0.97     # free surface if n* < 0.97 n0 (beta, Koshizuka & Oka 1996) and ...
+SURFACE_ASYMMETRY = 0.15   # ... neighbour asymmetry > 0.15 (auxiliary test, Khayyer et al. 2009)
+CORRECTION_MIN = 0.45      # no gradient correction where M's smaller eigenvalue is below this
+COLLISION_DISTANCE = 0.5   # collision model below 0.5 dp (Koshizuka, Nobe & Oka 1998) ...
+RESTITUTION = 0.2          # ... with restitution coefficient 0.2
+AMG_REUSE = 100            # solves per AMG hierarchy (rebuilt earlier when CG iterations double)
+AMG_STRENGTH = 0.05        # strength-of-connection threshold of the AMG aggregation
 
 
 class MPSSolver(Solver):
@@ -366,18 +76,14 @@ class MPSSolver(Solver):
         # threshold 0, every kernel on the full Verlet list), kept for the test that the fast
         # path agrees with it
         self.reference = bool(reference)
+        # the formulation picks the gradient ('corrected' or 'plain'), the Laplacian kernel
+        # (higher-order or standard) and the PPE source (mixed or density)
         self.lownoise = s.formulation == "lownoise"
-        pick = lambda v, plain, low: (low if self.lownoise else plain) if v == "auto" else v
-        self.grad_mode = {"plain": 0, "symmetric": 1, "offset": 2, "stabilised": 3,
-                          "corrected": 4, "conservative": 5}[
-            pick(s.gradient, "plain", "corrected")]
-        self.mixed_source = pick(s.source, "density", "mixed") == "mixed"
-        hl = pick(s.laplacian, "standard", "higher_order") == "higher_order"
         self.shift_coef = s.shifting
         dp = s.dp
         self.re_n = s.re_n * dp
         self.re_lap = s.re_lap * dp
-        self.ktype_lap = 1 if hl else 0
+        self.ktype_lap = 1 if self.lownoise else 0
         self.n0, lam_n = lattice_constants(self.re_n, 0, dp)
         n0_l, lam_l = lattice_constants(self.re_lap, self.ktype_lap, dp)
         # <lap f> = 2d / (sum_lattice K r^2) sum_j K_ij (f_j - f_i); for K = w this is
@@ -510,10 +216,6 @@ class MPSSolver(Solver):
             rng = np.random.default_rng(s.seed)
             self.pos[fl] += s.jitter * dp * (rng.random((int(fl.sum()), 2)) - 0.5)
         self.ndens = np.zeros(n)
-        self.p_dens = np.zeros(n)     # density_kick = false: the density term's pressure
-        # the density term's pressure solved on its own (density_kick false or its own gradient)
-        self._split_density = self.mixed_source and (not s.density_kick
-                                                     or s.density_gradient == "symmetric")
         self.time = float(t0)
         self.t0 = float(t0)
         self.step_count = 0
@@ -556,11 +258,11 @@ class MPSSolver(Solver):
         self.ncx = int(math.ceil((self.box[1] - self.box[0]) / self.cell)) + 1
         self.ncz = int(math.ceil((self.box[3] - self.box[2]) / self.cell)) + 1
         if self.reference:
-            self.psolver = PressureSolver(s.cg_rtol, s.cg_maxiter, s.amg_reuse, theta=0.0,
+            self.psolver = PressureSolver(s.cg_rtol, s.cg_maxiter, AMG_REUSE, theta=0.0,
                                           engine="scipy")
         else:
-            self.psolver = PressureSolver(s.cg_rtol, s.cg_maxiter, s.amg_reuse,
-                                          theta=s.amg_strength, engine="numba",
+            self.psolver = PressureSolver(s.cg_rtol, s.cg_maxiter, AMG_REUSE,
+                                          theta=AMG_STRENGTH, engine="numba",
                                           blocks=s.amg_blocks)
         self._nl = None
         self._nl_pos = None
@@ -740,15 +442,14 @@ class MPSSolver(Solver):
         return bufs[key]
 
     def _detect_surface(self) -> None:
-        s = self.settings
         n = self.ndens
-        low = n < s.beta * self.n0
+        low = n < SURFACE_DENSITY * self.n0
         very_low = n < 0.8 * self.n0
         cand = low & ~very_low
         surf = very_low.copy()
         if np.any(cand):
             asym = K.neighbour_asymmetry(self.pos, *self._nl_n, self.re_n, cand)
-            surf |= cand & (asym > s.asymmetry)
+            surf |= cand & (asym > SURFACE_ASYMMETRY)
         surf &= self.kind <= K.WALL
         self.surface = surf
 
@@ -864,11 +565,10 @@ class MPSSolver(Solver):
         tic = self._tick("explicit", tic)
         self._refresh_neighbours()
         tic = self._tick("neighbours", tic)
-        if s.collision_distance > 0:
-            dv = K.collision(self.pos, self.vel, self.kind, *self._nl,
-                             s.collision_distance * s.dp, s.restitution)
-            self.vel += dv
-            self.pos += dt * dv
+        dv = K.collision(self.pos, self.vel, self.kind, *self._nl, COLLISION_DISTANCE * s.dp,
+                         RESTITUTION)
+        self.vel += dv
+        self.pos += dt * dv
         tic = self._tick("collision", tic)
         # 2. number density and free surface at r* (positions fixed until the correction)
         self._split_neighbours()
@@ -879,7 +579,7 @@ class MPSSolver(Solver):
         # 3. pressure Poisson equation
         m = self.m
         # quasi-compressibility: alpha rho p^{n+1}, or (p^{n+1} - p^n)/c_s^2 (sound_speed)
-        comp = 1.0 / (s.sound_speed * s.sound_speed) if s.sound_speed > 0 else s.alpha * s.rho
+        comp = 1.0 / (s.sound_speed * s.sound_speed) if s.sound_speed > 0 else ALPHA * s.rho
         args = (self.pos, self.kind, self.surface, m, *self._nl_lap, self.re_lap,
                 self.ktype_lap, dt * dt * self.lap_coef, comp,
                 dt * dt * self.lap_coef * self.n0_lap)
@@ -897,12 +597,11 @@ class MPSSolver(Solver):
         # 1.6 rho c_s U at dt = 2e-4 s instead of rho c_s U, more the shorter the sub-step).
         # Measuring it from the equation-of-state density of p^n instead (rho rel - p^n/c_s^2)
         # made the still-water column oscillate acoustically (hydrostatic RMS error 27 %).
-        gam = s.gamma_mixed if self.mixed_source else s.gamma
-        if self.mixed_source and s.density_time > 0:   # a time scale fixed in sqrt(dp/g)
-            # with the kick the density term is a spring of frequency sqrt(gamma)/dt; without
-            # it a relaxation at the rate gamma/dt: keep that frequency / rate at 1/tau
+        gam = s.gamma_mixed if self.lownoise else GAMMA_PLAIN
+        if self.lownoise and s.density_time > 0:   # a time scale fixed in sqrt(dp/g)
+            # the density term is a spring of frequency sqrt(gamma)/dt: keep it at 1/tau
             q = dt / (s.density_time * math.sqrt(s.dp / s.g))
-            gam = min(1.0, q * q if s.density_kick else q)
+            gam = min(1.0, q * q)
         if s.sound_speed > 0:
             lap_diag = dt * dt * self.lap_coef * self.n0_lap
             drel = s.rho * rel
@@ -910,9 +609,9 @@ class MPSSolver(Solver):
             dens = gam * drel
         else:
             dens = gam * s.rho * rel     # (this operation order keeps results bit for bit)
-        if self.match_idx.size and self.mixed_source and s.matching.near_row_density != 1.0:
+        if self.match_idx.size and self.lownoise and s.matching.near_row_density != 1.0:
             dens[self._near_row()] *= s.matching.near_row_density   # where n counts the row
-        if self.mixed_source:
+        if self.lownoise:
             divk = K.divergence_slip if s.wall_slip else K.divergence
             div = divk(self.pos, self.vel, self.kind, *self._nl_n, self.re_n,
                        self.grad_coef)[:m]
@@ -934,65 +633,23 @@ class MPSSolver(Solver):
                 f"{info.iterations} CG iterations (tolerance {s.cg_rtol:g}, {m} unknowns, "
                 f"{int(self.surface.sum())} free-surface particles)", solver=self.name,
                 time=self.time)
-        split = self._split_density
-        if split:   # the density term's own pressure (same matrix): it moves, does not kick
-            bd = dens.copy()
-            bd[self.surface[:m] | (self.kind[:m] > K.WALL)] = 0.0
-            x0 = self.p_dens[:m].copy()
-            x0[self.surface[:m]] = 0.0
-            pd, info_d = self.psolver.solve(a, bd, x0)
-            if not info_d.converged or not np.all(np.isfinite(pd)):
-                raise SolverDiverged(
-                    f"pressure solve (density part) did not converge: relative residual "
-                    f"{info_d.residual:.3g} after {info_d.iterations} CG iterations",
-                    solver=self.name, time=self.time)
-            self.p_dens[:m] = pd
-            self.p_dens[m:] = 0.0
-            # the velocity's pressure: the divergence part p - p_dens, clipped on its own
-            p_vel = np.zeros_like(self.p)
-            p_vel[:m] = np.maximum(pm - pd, 0.0) if s.clip_negative else pm - pd
-        if s.clip_negative:
-            np.maximum(pm, 0.0, out=pm)
+        np.maximum(pm, 0.0, out=pm)   # negative pressures set to zero
         self.p[:m] = pm
         self.p[m:] = 0.0
         if self.body is not None:   # BODY: load of p^{n+1}, then v^{n+1}
             self.body.respond(self.p, self.pos, dt, self._tank_acceleration(t_new))
         # 4. pressure-gradient correction
-        if self.grad_mode > 0:
+        if self.lownoise:
             self._dummy_pressure()
-        # phat inside the fused kernel; not used by 'conservative'
-        fused = (self.grad_mode == 4 and not self.reference) or self.grad_mode == 5
-        phat = None if fused else K.neighbourhood_minimum(self.pos, self.p, self.kind,
-                                                          *self._nl_n, self.re_n)
-        if split:
-            # p = p_vel + p_dens: the divergence part (its own clip) through the configured
-            # gradient; the density part through the same gradient or the symmetric one, on
-            # the positions only (density_kick = false) or on velocity and positions
-            p_all = self.p
-            self.p = p_vel
-            if self.grad_mode > 0:
-                self._dummy_pressure()
-            phat_v = None if fused else K.neighbourhood_minimum(self.pos, self.p, self.kind,
-                                                                *self._nl_n, self.re_n)
-            dv = -(dt / s.rho) * self._gradient(phat_v)[fl]
-            if s.density_gradient == "symmetric":
-                pdn = self.p_dens.copy()
-                if self.dummy_idx.size:
-                    pdn[self.dummy_idx] = pdn[self.dummy_parent]
-                gd = K.pressure_gradient(self.pos, pdn, pdn, self.kind, *self._nl_n, self.re_n,
-                                         self.grad_coef, 1, K.DUMMY)
-                dd = -(dt / s.rho) * gd[fl]
-            else:
-                self.p = p_all
-                dd = -(dt / s.rho) * self._gradient(phat)[fl] - dv
-            self.p = p_all
-            self.vel[fl] += dv + (dd if s.density_kick else 0.0)
-            self.pos[fl] += dt * (dv + dd)
+            # the fast path's fused kernel computes the neighbourhood minimum itself
+            phat = None if not self.reference else K.neighbourhood_minimum(
+                self.pos, self.p, self.kind, *self._nl_n, self.re_n)
         else:
-            grad = self._gradient(phat)
-            du = -(dt / s.rho) * grad[fl]
-            self.vel[fl] += du
-            self.pos[fl] += dt * du
+            phat = K.neighbourhood_minimum(self.pos, self.p, self.kind, *self._nl_n, self.re_n)
+        grad = self._gradient(phat)
+        du = -(dt / s.rho) * grad[fl]
+        self.vel[fl] += du
+        self.pos[fl] += dt * du
         if self.shift_coef > 0:
             coef = self.shift_coef
             if s.shifting_scale == "displacement":
@@ -1017,60 +674,29 @@ class MPSSolver(Solver):
         return slice(0, nf) if fl[:nf].all() else fl
 
     def _gradient(self, phat: np.ndarray | None) -> np.ndarray:
-        """Pressure gradient on the fluid particles (see Settings.gradient); ``phat`` the
-        neighbourhood minimum (None: the fused 'corrected' kernel computes it)."""
+        """Pressure gradient on the fluid particles. plain: ``(d/n0) sum_j (p_j - p_hat_i)
+        e_ij`` over fluid and wall neighbours (Koshizuka & Oka 1996). lownoise ('corrected'):
+        the ``(p_j - p_i)`` sum over fluid, wall and dummy neighbours times the inverse moment
+        matrix (Khayyer & Gotoh 2011), plus the short-range repulsion below dp with its
+        pressure scale at least ``repulsion_floor`` rho g dp; ``phat`` the neighbourhood
+        minimum (None: the fused kernel computes it)."""
         s = self.settings
-        maxkind = K.DUMMY if self.grad_mode > 0 else K.WALL
-        if self.grad_mode == 5:
-            # 'conservative': the symmetric pair form, -D^T p for the PPE's divergence D (so
-            # the pressure does no work on a flow that D sees divergence-free), times the
-            # inverse moment matrix on the free-surface fluid particles, where p_i = 0 and the
-            # pair sum is the one-sided sum (p_j - p_i): exact for a linear field there
-            grad = K.pressure_gradient(self.pos, self.p, self.p, self.kind, *self._nl_n,
-                                       self.re_n, self.grad_coef, 1, maxkind)
-            sf = self.surface & (self.kind == K.FLUID)
-            if np.any(sf):
-                c = K.gradient_correction(self.pos, self.kind, *self._nl_n, self.re_n,
-                                          self.grad_coef, maxkind, s.correction_min, sf)
-                gx = c[:, 0] * grad[:, 0] + c[:, 1] * grad[:, 1]
-                grad[:, 1] = c[:, 1] * grad[:, 0] + c[:, 2] * grad[:, 1]
-                grad[:, 0] = gx
-            return grad
-        if self.grad_mode < 3:
+        if not self.lownoise:
             return K.pressure_gradient(self.pos, self.p, phat, self.kind, *self._nl_n, self.re_n,
-                                       self.grad_coef, self.grad_mode, maxkind)
-        # 'stabilised': (p_j - p_i) over re_n (exact for a linear field on a full
-        # neighbourhood) + short-range repulsion below dp
-        if self.grad_mode == 4 and phat is None:
-            # the fast path: the four kernels below in one pass, bit for bit the same
-            mask = self.kind == K.FLUID
-            if s.correction_on == "surface":
-                mask &= self.surface
+                                       self.grad_coef, K.WALL)
+        floor = s.repulsion_floor * s.rho * s.g * s.dp
+        if phat is None:   # the fast path: the three kernels below in one pass, bit for bit
             return K.corrected_gradient(self.pos, self.p, self.kind, *self._nl_n, self.re_n,
-                                        self.grad_coef, maxkind, s.correction_min, mask, s.dp,
-                                        s.repulsion, s.repulsion_floor * s.rho * s.g * s.dp)
+                                        self.grad_coef, K.DUMMY, CORRECTION_MIN, s.dp, floor)
         grad = K.pressure_gradient(self.pos, self.p, self.p, self.kind, *self._nl_n, self.re_n,
-                                   self.grad_coef, 0, maxkind)
-        if self.grad_mode == 4:
-            mask = self.kind == K.FLUID
-            if s.correction_on == "surface":
-                mask &= self.surface
-            c = K.gradient_correction(self.pos, self.kind, *self._nl_n, self.re_n,
-                                      self.grad_coef, maxkind, s.correction_min, mask)
-            gx = c[:, 0] * grad[:, 0] + c[:, 1] * grad[:, 1]
-            grad[:, 1] = c[:, 1] * grad[:, 0] + c[:, 2] * grad[:, 1]
-            grad[:, 0] = gx
-        # 2 max(repulsion (p_i - p_hat_i), floor): the kernel's max(p_i - p_hat_i, floor) of
-        # the scaled pressures
-        grad += K.short_range_repulsion(
-            self.pos, s.repulsion * self.p, s.repulsion * phat, self.kind, *self._nl_n, s.dp,
-            self.grad_coef, s.repulsion_floor * s.rho * s.g * s.dp, maxkind)
-        if s.surface_gradient and self.grad_mode == 3:
-            sf = self.surface & (self.kind == K.FLUID)
-            if np.any(sf):
-                nrm = K.surface_normal(self.pos, self.kind, *self._nl_n, self.re_n, sf)[sf]
-                gn = (grad[sf] * nrm).sum(1)
-                grad[sf] += gn[:, None] * nrm
+                                   self.grad_coef, K.DUMMY)
+        c = K.gradient_correction(self.pos, self.kind, *self._nl_n, self.re_n, self.grad_coef,
+                                  K.DUMMY, CORRECTION_MIN, self.kind == K.FLUID)
+        gx = c[:, 0] * grad[:, 0] + c[:, 1] * grad[:, 1]
+        grad[:, 1] = c[:, 1] * grad[:, 0] + c[:, 2] * grad[:, 1]
+        grad[:, 0] = gx
+        grad += K.short_range_repulsion(self.pos, self.p, phat, self.kind, *self._nl_n, s.dp,
+                                        self.grad_coef, floor, K.DUMMY)
         return grad
 
     def _dummy_pressure(self) -> None:
@@ -1191,7 +817,7 @@ class MPSSolver(Solver):
         counts the matching row or its dummies (rigid vertical columns: the exact motion looks
         compressed there, which the shift, like the density term of `near_row_density`,
         would resist)."""
-        ok = (self.kind == K.FLUID) & ~self.surface & (self.ndens >= self.settings.beta * self.n0)
+        ok = (self.kind == K.FLUID) & ~self.surface & (self.ndens >= SURFACE_DENSITY * self.n0)
         if self.match_idx.size and not self.settings.matching.near_row_shifting:
             ok[self._near_row()] = False
         return ok
@@ -1243,8 +869,6 @@ class MPSSolver(Solver):
     def save_state(self):
         st = {k: getattr(self, k).copy() for k in self._STATE}
         st["nl_pos"] = self._nl_pos.copy()
-        if self._split_density:     # only then is p_dens carried from step to step
-            st["p_dens"] = self.p_dens.copy()
         st.update(self.psolver.state())
         st["time"] = float(self.time)
         st["step_count"] = int(self.step_count)
@@ -1268,7 +892,6 @@ class MPSSolver(Solver):
             setattr(self, k, np.array(state[k]).copy())
         self.time = float(state["time"])
         self.step_count = int(state["step_count"])
-        self.p_dens = np.array(state.get("p_dens", np.zeros(self.pos.shape[0]))).copy()
         if self.body is not None:   # BODY
             self.body.set_state(state)
         if self.match_idx.size:
