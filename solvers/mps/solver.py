@@ -266,7 +266,6 @@ class MPSSolver(Solver):
                                           blocks=s.amg_blocks)
         self._nl = None
         self._nl_pos = None
-        self._asym_flat = self._flat_surface_asymmetry()
         self._volume0 = self.n_fluid0 * dp * dp
         self._update_walls(self.time)
         # hydrostatic initial pressure (only the warm start and the output use it)
@@ -289,21 +288,6 @@ class MPSSolver(Solver):
                 wsel = walls
             _, k = cKDTree(self.pos[wsel]).query(self.pos[dsel])
             self.dummy_parent[np.searchsorted(self.dummy_idx, dsel)] = wsel[k]
-
-    def _flat_surface_asymmetry(self) -> float:
-        dp = self.settings.dp
-        g = np.arange(-5, 6) * dp
-        X, Z = np.meshgrid(g, g)
-        pts = np.column_stack([X.ravel(), Z.ravel()])
-        pts = pts[pts[:, 1] <= 1e-12]
-        i0 = int(np.argmin(np.hypot(pts[:, 0], pts[:, 1])))
-        d = pts - pts[i0]
-        r = np.hypot(d[:, 0], d[:, 1])
-        from ._reference import weight
-        w = weight(r, self.re_n, 0)
-        rs = np.where(r > 0, r, 1)
-        f = np.hypot((w * d[:, 0] / rs).sum(), (w * d[:, 1] / rs).sum()) / w.sum()
-        return float(f)
 
     # ------------------------------------------------------------------ helpers
     def _refresh_neighbours(self, force: bool = False) -> None:
