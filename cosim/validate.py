@@ -281,8 +281,9 @@ def save_rows(rows: list[Row], store: Path) -> None:
         o = r.outcome
         data = {"name": r.check.name, "mode": r.mode, "commit": r.commit, "date": r.date,
                 "seconds": round(r.seconds, 1), "error": r.error,
-                "outcome": None if o is None else {
-                    "figures": o.figures, "passed": o.passed, "note": o.note,
+                "outcome": None if o is None else {   # (figure functions hand numpy types)
+                    "figures": {str(k): str(v) for k, v in o.figures.items()},
+                    "passed": None if o.passed is None else bool(o.passed), "note": str(o.note),
                     "plot": None if o.plot is None else Path(o.plot).name}}
         d = store / r.mode
         d.mkdir(parents=True, exist_ok=True)

@@ -52,7 +52,10 @@ def passing(quick, plots):
 
 
 def failing(quick, plots):
-    return Outcome({"mean |dZ|": "7 %"}, False)
+    import numpy as np
+
+    # figure functions compare numpy figures: the verdict and the values come as numpy types
+    return Outcome({"mean |dZ|": "7 %", "n": np.int64(3)}, np.float64(0.07) < 0.05)
 
 
 def broken(quick, plots):
