@@ -153,10 +153,12 @@ def _lowpass(t: np.ndarray, f: np.ndarray, cutoff: float, path: Path) -> np.ndar
     return sosfiltfilt(sos, f)
 
 
-def read_csv(path: Path) -> tuple[list[str], np.ndarray, list[int]]:
+def read_csv(path: Path, needs: str = "a signal needs the time and a value",
+             ) -> tuple[list[str], np.ndarray, list[int]]:
     """The column names (empty if the file names none), the (rows, columns) numbers of a CSV
     file (module docstring) and each row's line number; SettingsError with key ``file`` for
-    anything unreadable."""
+    anything unreadable, and for a single column (the message ends with ``needs``, what the
+    caller needs of the file)."""
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -198,8 +200,7 @@ def read_csv(path: Path) -> tuple[list[str], np.ndarray, list[int]]:
         raise SettingsError(f"{path} holds no rows of numbers", key="file")
     data = np.array(rows)
     if data.shape[1] < 2:
-        raise SettingsError(f"{path} has one column; a signal needs the time and a value",
-                            key="file")
+        raise SettingsError(f"{path} has one column; {needs}", key="file")
     if not header:
         named = [c for c in comments if len(c.split(",")) == data.shape[1]]
         header = [x.strip() for x in named[-1].split(",")] if named else []

@@ -9,11 +9,19 @@ bottom is the matching line z = -matching_depth.
 from __future__ import annotations
 
 from dataclasses import field
+from pathlib import Path
 from typing import Literal
 
+import numpy as np
+
 from cosim import SettingsError
-from cosim.config import param, settings_class
+from cosim.config import param, resolve_path, settings_class
 from cosim.signals import SignalSettings
+
+from . import initial as _initial
+
+MCCOWAN = 0.78
+"""Height over depth of the highest solitary wave (McCowan 1894), the limit of initial.height."""
 
 
 @settings_class
@@ -32,12 +40,33 @@ class Mesh:
 
 @settings_class
 class Initial:
-    """Initial free surface: still water or a linear standing wave (sloshing mode)."""
+    """The free surface at the start: still water, a linear standing wave (sloshing mode), a
+    solitary wave (Boussinesq 1872) or eta and phi read from a file (solvers.fnbem.initial)."""
 
-    kind: Literal["still", "standing"] = param("still", doc="'still' water or a 'standing' "
-                                               "wave eta = a cos(n pi x / L), phi = 0")
+    kind: Literal["still", "standing", "solitary", "file"] = param(
+        "still", doc="'still' water; a 'standing' wave eta = a cos(n pi x / L), phi = 0; a "
+        "'solitary' wave eta = H sech^2(kappa (x - x0)) travelling in +x; or eta and phi from "
+        "a 'file'")
     mode: int = param(1, doc="sloshing mode n of the standing wave", ge=1)
     amplitude: float = param(0.0, doc="standing-wave amplitude a", unit="m", ge=0.0)
+    height: float = param(0.0, doc="solitary-wave height H above still water", unit="m",
+                          ge=0.0)
+    x0: float = param(0.0, doc="solitary wave: x of its crest at the start", unit="m")
+    file: str = param("", doc="CSV file of x, eta, phi at the start (x increasing over the "
+                      "whole free surface; relative paths from the case file's directory; "
+                      "recorded absolute)")
+
+    def check(self) -> None:
+        if self.kind == "file":
+            if not self.file:
+                raise SettingsError("kind 'file' needs the CSV file of x, eta, phi",
+                                    key="file")
+            object.__setattr__(self, "file", str(resolve_path(self.file)))
+        elif self.file:
+            raise SettingsError(f"a file is read only with kind = 'file', the kind is "
+                                f"'{self.kind}'", key="file")
+        if self.kind == "solitary" and self.height <= 0.0:
+            raise SettingsError("a solitary wave needs a height > 0", key="height")
 
 
 @settings_class
@@ -207,3 +236,35 @@ class Settings:
         if self.initial.kind == "standing" and self.initial.amplitude >= 0.5 * hb:
             raise SettingsError("the standing-wave amplitude must be well below the depth",
                                 key="initial.amplitude")
+        if self.initial.kind == "solitary":
+            self._check_solitary()
+        if self.initial.kind == "file":
+            x = np.array([self.rest_left_x, self.length])
+            try:
+                _initial.from_file(Path(self.initial.file), x)
+            except SettingsError as exc:
+                raise exc.with_prefix("initial") from None
+
+    @property
+    def rest_left_x(self) -> float:
+        """x where the free surface meets the wavemaker at rest (the box's or wedge's width
+        for a plunger, 0 otherwise)."""
+        return self.wavemaker.width if self.wavemaker.kind == "plunger" else 0.0
+
+    def _check_solitary(self) -> None:
+        ini = self.initial
+        if ini.height >= MCCOWAN * self.depth:
+            raise SettingsError(f"the solitary wave's height {ini.height:g} m must be below "
+                                f"{MCCOWAN} h = {MCCOWAN * self.depth:g} m (the highest "
+                                "solitary wave, McCowan 1894)", key="initial.height")
+        reach = _initial.solitary_extent(ini.height, self.depth)
+        lo, hi = self.rest_left_x + reach, self.length - reach
+        if not lo <= ini.x0 <= hi:
+            left = self.rest_left_x
+            fits = (f"x0 must lie in [{lo:.4g}, {hi:.4g}] m" if lo <= hi else
+                    f"the free surface must be at least {2 * reach:.4g} m long")
+            raise SettingsError(f"the solitary wave of height {ini.height:g} m at x0 = "
+                                f"{ini.x0:g} m does not fit on the free surface [{left:g}, "
+                                f"{self.length:g}] m: it decays below "
+                                f"{_initial.SOLITARY_TAIL:g} H only {reach:.4g} m from its "
+                                f"crest, so {fits}", key="initial.x0")

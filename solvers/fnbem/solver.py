@@ -17,16 +17,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
 from cosim import Boundary as CBoundary
-from cosim import Interface, Solver, SolverDiverged
+from cosim import Interface, SettingsError, Solver, SolverDiverged
 from cosim.signals import Signal
 from cosim.solver import Estimate, Extent, Geometry, RecordedInput
 
-from . import _bem, _kernels
+from . import _bem, _kernels, initial
 from .bvp import LinearSolver, SolveFailed, segment_velocity, solve, surface_velocity
 from .geometry import ROTATE, TRANSLATE, Boundary, Tank, d2_dt2, d_dt
 from .monitors import gauge, kinetic_energy, potential_moment, segment_force, volume
@@ -142,12 +143,9 @@ class FNBEMSolver(Solver):
         s = self.settings
         n = s.mesh.free_surface
         x = np.linspace(self.tank.left_x(t0, 0.0), s.length, n + 1)
-        z = np.zeros(n + 1)
-        if s.initial.kind == "standing":
-            k = s.initial.mode * math.pi / s.length
-            z = s.initial.amplitude * np.cos(k * x)
+        z, phi = self._initial_surface(x)
         self.tank.snap_ends(t0, x, z)
-        self.x, self.z, self.phi = x, z, np.zeros(n + 1)
+        self.x, self.z, self.phi = x, z, phi
         self.time = float(t0)
         self.steps = 0
         self._stage = None
@@ -159,6 +157,21 @@ class FNBEMSolver(Solver):
             "spacing0": float(np.mean(np.diff(x))),
         }
         self.refs["energy0"] = self._energy(st)[2]
+
+    def _initial_surface(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """eta and phi at the start on the free-surface nodes x (solvers.fnbem.initial)."""
+        s, ini = self.settings, self.settings.initial
+        if ini.kind == "standing":
+            k = ini.mode * math.pi / s.length
+            return ini.amplitude * np.cos(k * x), np.zeros_like(x)
+        if ini.kind == "solitary":
+            return initial.solitary(x, ini.height, ini.x0, s.depth, s.gravity)
+        if ini.kind == "file":
+            try:
+                return initial.from_file(Path(ini.file), x)
+            except SettingsError as exc:
+                raise exc.with_prefix("initial") from None
+        return np.zeros_like(x), np.zeros_like(x)
 
     def finalize(self) -> None:
         self._stage = None
