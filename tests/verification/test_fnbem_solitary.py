@@ -7,11 +7,11 @@ either wall.
 
 Boussinesq's first-order start is not an exact solitary wave of the full equations: it sheds
 a small dispersive tail, and the crest drops to 0.968 H at t = 0.6 s, then settles at
-0.980 H (0.9776 H at T/2, 0.9805 H at T). The crest speed, a straight-line fit of the crest's
-x over the second half of the run, is 1.0003 c (1.0003 c at dt = 0.025 s; -2.0e-3 at twice
+0.980 H (0.9776 H at 5 h / c, 0.9805 H at 10 h / c). The crest speed, a straight-line fit of the crest's
+x over the second half of the run, is 1.0003 c (1.0003 c at dt = 0.025 s; 0.9980 c at twice
 the elements and half the step). The exact speed of a solitary wave of that height (Fenton
-1972, c^2 / (g h) = 1 + e - e^2 / 20 - ..., e = 0.098) is 0.9988 c; first-order
-c = sqrt(g (h + H)) is the reference asserted.
+1972, c^2 / (g h) = 1 + e - e^2 / 20 - ..., e = 0.098) is 0.9989 c; first-order
+c = sqrt(g (h + H)) is the reference asserted. Energy changes by 4.3e-5.
 """
 
 import math
