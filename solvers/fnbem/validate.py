@@ -11,6 +11,8 @@ docs/validation.md ("Fully nonlinear BEM").
    linear dispersion at kh = 0.5, 1, 2.
 4. Plunger box of the shared channel (T = 1 s, h = 0.5 m, amplitude 30 mm): wavelength from
    zero crossings before reflections against 1.51 m.
+5. Solitary wave H/h = 0.1 from Boussinesq's first-order start over 10 h / c: crest speed
+   against c = sqrt(g (h + H)), crest height against H, energy drift.
 
 The functions are also what tests/verification/test_fnbem_*.py call at coarse resolution.
 """
@@ -206,6 +208,55 @@ def plunger(free_surface: int = 150, steps_per_period: int = 40, period: float =
             "volume_drift": float(np.max(np.abs(dv))), "wall": wall}
 
 
+def crest(x: np.ndarray, z: np.ndarray) -> tuple[float, float]:
+    """x and height of the crest: the vertex of the parabola through the highest node and its
+    two neighbours."""
+    j = int(np.argmax(z))
+    a, b, c = np.polyfit(x[j - 1:j + 2], z[j - 1:j + 2], 2)
+    return -b / (2 * a), c - b * b / (4 * a)
+
+
+SOLITARY_TANK = {"length": 42.0, "depth": 1.0, "gravity": 9.81, "height": 0.1, "x0": 16.0}
+"""The solitary wave's tank: h = 1 m, H/h = 0.1, crest 16 m from the left wall (it decays
+below 1e-3 H 15.1 m from the crest) and, after 10 h of travel, 16 m from the right one."""
+
+
+def solitary(initial: dict | None = None, free_surface: int = 168, dt: float = 0.05,
+             duration: float = 10.0) -> dict:
+    """A solitary wave in :data:`SOLITARY_TANK` over ``duration`` h / c, c = sqrt(g (h + H)),
+    from ``initial`` (default: ``kind = "solitary"``). Returns the crest speed over the second
+    half as a fraction of c (straight-line fit of the crest's x), the crest height at the end,
+    at the middle and its lowest, as fractions of H, and the relative energy change."""
+    g = SOLITARY_TANK
+    h, H = g["depth"], g["height"]
+    c = math.sqrt(g["gravity"] * (h + H))
+    initial = initial or {"kind": "solitary", "height": H, "x0": g["x0"]}
+    table = {"length": g["length"], "depth": h, "gravity": g["gravity"],
+             "mesh": {"free_surface": free_surface, "bottom": free_surface // 2, "walls": 4},
+             "initial": initial, "output": {"wavemaker_force": False}}
+    sv = FNBEMSolver(build_settings(Settings, table), "solitary")
+    t0 = time.perf_counter()
+    sv.initialize(0.0)
+    end = duration * h / c
+    n = round(end / dt)
+    ts, xc, hc = [], [], []
+    for k in range(n + 1):
+        x, z = crest(sv.x, sv.z)
+        ts.append(sv.time)
+        xc.append(x)
+        hc.append(z)
+        if k < n:
+            sv.advance(dt)
+    ts, xc, hc = np.array(ts), np.array(xc), np.array(hc)
+    late = ts >= end / 2
+    e0 = sv.refs["energy0"]
+    return {"speed": float(np.polyfit(ts[late], xc[late], 1)[0]) / c,
+            "height_end": float(hc[-1]) / H, "height_mid": float(hc[late][0]) / H,
+            "height_min": float(np.min(hc)) / H,
+            "energy_drift": abs(sv.series()["energy"] - e0) / e0,
+            "N": int(sv._current().bnd.nodes.shape[0]), "wall": time.perf_counter() - t0}
+
+
 # --- main ----------------------------------------------------------------------------------
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -247,6 +298,13 @@ def main(argv=None) -> None:
           f"{100 * r['error']:+.2f} % ({r['samples']} full waves in x = 1.0-3.4 m, t = 5-7 s); "
           f"wave height {r['height']:.4f} m; max |dV| {r['volume_drift']:.1e} m^2 "
           f"(N = {r['N']}, {r['wall']:.1f} s)")
+    print("5. Solitary wave H/h = 0.1, Boussinesq's first-order start, 10 h / c, h = 1 m")
+    for nf, dt in ((168, 0.05), (336, 0.025)):
+        r = solitary(free_surface=nf, dt=dt)
+        print(f"   {nf} free-surface elements, dt = {dt} s: speed {r['speed']:.4f} c, crest "
+              f"{r['height_end']:.4f} H (middle {r['height_mid']:.4f} H, lowest "
+              f"{r['height_min']:.4f} H), |dE|/E = {r['energy_drift']:.1e} (N = {r['N']}, "
+              f"{r['wall']:.1f} s)")
 
 
 if __name__ == "__main__":
