@@ -37,6 +37,21 @@ def _weight(r, re, ktype):
     return 3.0 * re / (r * r * r)
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _inverse_moment(axx, axz, azz, coef, eig_min):
+    """(C_xx, C_xz, C_zz) of C = M^-1 for the moment sums (axx, axz, azz) times ``coef``; the
+    identity where M's smaller eigenvalue is below ``eig_min`` or M is singular."""
+    axx *= coef
+    axz *= coef
+    azz *= coef
+    det = axx * azz - axz * axz
+    half = 0.5 * (axx + azz)
+    lmin = half - np.sqrt(max(half * half - det, 0.0))
+    if lmin >= eig_min and det > 0.0:
+        return azz / det, -axz / det, axx / det
+    return 1.0, 0.0, 1.0
+
+
 @numba.njit(cache=True, error_model="numpy")
 def weight(r, re, ktype):
     """Kernel value: ``re/r - 1`` (ktype 0) or ``3 re/r^3`` (ktype 1) for 0 < r < re, else 0."""
@@ -1192,16 +1207,7 @@ def gradient_correction(pos, kind, indptr, indices, re, coef, maxkind, eig_min, 
             axx += w * dx * dx / r2
             axz += w * dx * dz / r2
             azz += w * dz * dz / r2
-        axx *= coef
-        axz *= coef
-        azz *= coef
-        det = axx * azz - axz * axz
-        half = 0.5 * (axx + azz)
-        lmin = half - np.sqrt(max(half * half - det, 0.0))
-        if lmin >= eig_min and det > 0.0:
-            out[i, 0] = azz / det
-            out[i, 1] = -axz / det
-            out[i, 2] = axx / det
+        out[i, 0], out[i, 1], out[i, 2] = _inverse_moment(axx, axz, azz, coef, eig_min)
     return out
 
 
@@ -1261,19 +1267,7 @@ def corrected_gradient(pos, p, kind, indptr, indices, re, coef, maxkind, eig_min
                 hz += wr * dz / r2
         gx = coef * gx
         gz = coef * gz
-        c0 = 1.0
-        c1 = 0.0
-        c2 = 1.0
-        axx *= coef
-        axz *= coef
-        azz *= coef
-        det = axx * azz - axz * axz
-        half = 0.5 * (axx + azz)
-        lmin = half - np.sqrt(max(half * half - det, 0.0))
-        if lmin >= eig_min and det > 0.0:
-            c0 = azz / det
-            c1 = -axz / det
-            c2 = axx / det
+        c0, c1, c2 = _inverse_moment(axx, axz, azz, coef, eig_min)
         s = 2.0 * max(pi - v, p_floor) * coef
         out[i, 0] = (c0 * gx + c1 * gz) + s * hx
         out[i, 1] = (c1 * gx + c2 * gz) + s * hz
