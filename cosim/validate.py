@@ -362,8 +362,8 @@ def write_report(rows: list[Row], path: Path) -> None:
                   f"- Reference: {c.reference}",
                   f"- Tolerance: {c.tolerance}",
                   f"- Result: **{_verdict(r)}**{ran}",
-                  f"- Full figures: `{c.command}`",
-                  f"- Narrative: [validation.md](validation.md#{c.section})"]
+                  f"- Full figures: `{c.command}`; narrative: "
+                  f"[validation.md](validation.md#{c.section})"]
         if r.outcome is not None:
             o = r.outcome
             if o.note:
