@@ -143,6 +143,28 @@ class Output:
 
 
 @settings_class
+class Window:
+    """A rectangle [x0, x1] x [-depth, free surface] cut out of the fluid (the particle patch
+    of a hybrid). Its sides and bottom form the Dirichlet boundary ``window``, whose phi comes
+    from set_interface; the free surface runs in two pieces, from the wavemaker to x0 and
+    from x1 to the far wall. Off when x0, x1 and depth are all 0."""
+
+    x0: float = param(0.0, doc="x of the window's left side", unit="m")
+    x1: float = param(0.0, doc="x of the window's right side", unit="m")
+    depth: float = param(0.0, doc="depth d of the window's bottom z = -d (0: no window)",
+                         unit="m", ge=0.0)
+    sides: int = param(8, doc="elements on each vertical side of the window", ge=2)
+    bottom: int = param(10, doc="elements on the window's bottom", ge=2)
+    in_time: Literal["hold", "linear"] = param(
+        "hold", doc="window phi over a step: 'hold' the phi last set, or 'linear' from the "
+        "value at the step's start to the value set, taken as the step's end value")
+
+    @property
+    def on(self) -> bool:
+        return self.x0 != 0.0 or self.x1 != 0.0 or self.depth != 0.0
+
+
+@settings_class
 class Settings:
     """Fully nonlinear 2D BEM numerical wave tank (mixed Eulerian-Lagrangian, RK4)."""
 
@@ -183,6 +205,7 @@ class Settings:
     wavemaker: Wavemaker = field(default_factory=Wavemaker)
     beach: Beach = field(default_factory=Beach)
     output: Output = field(default_factory=Output)
+    window: Window = field(default_factory=Window)
 
     @property
     def bottom_depth(self) -> float:
@@ -233,6 +256,8 @@ class Settings:
             raise SettingsError(f"the sampling line z = -{d_line} m must lie above the "
                                 f"region's bottom z = -{hb} m (strictly, with bottom = 'wall'); "
                                 "set output.line_depth smaller", key="output.line_depth")
+        if self.window.on:
+            self._check_window()
         if self.initial.kind == "standing" and self.initial.amplitude >= 0.5 * hb:
             raise SettingsError("the standing-wave amplitude must be well below the depth",
                                 key="initial.amplitude")
@@ -268,3 +293,77 @@ class Settings:
                                 f"{self.length:g}] m: it decays below "
                                 f"{_initial.SOLITARY_TAIL:g} H only {reach:.4g} m from its "
                                 f"crest, so {fits}", key="initial.x0")
+
+    def wavemaker_reach(self) -> float:
+        """The largest x the wetted wavemaker reaches at the still-water level, m: the
+        plunger's width; the piston's stroke (its amplitude, or a recorded signal's largest
+        displacement); the flap's stroke at z = 0 from its angle about the hinge; 0 for a
+        fixed wall."""
+        wm = self.wavemaker
+        if wm.kind == "plunger":
+            return wm.width
+        if wm.kind == "none":
+            return 0.0
+        if wm.signal.file:
+            from cosim.signals import Signal
+
+            sig = Signal(wm.signal)
+            t = np.linspace(sig.span[0], sig.span[1], 2001)
+            stroke = float(np.max(np.abs([sig(ti)[0] for ti in t])))
+        else:
+            stroke = wm.amplitude
+        if wm.kind == "piston":
+            return stroke
+        if wm.stroke_height > 0.0:
+            return stroke * -wm.hinge_z / wm.stroke_height
+        return -wm.hinge_z * float(np.tan(stroke))
+
+    def _check_window(self) -> None:
+        w = self.window
+        if self.bottom != "wall":
+            raise SettingsError("a window needs bottom = 'wall' (a matching bottom with a "
+                                "window is not offered)", key="window")
+        if not 0.0 < w.x0 < w.x1 < self.length:
+            raise SettingsError(f"the window [x0, x1] = [{w.x0:g}, {w.x1:g}] m must satisfy "
+                                f"0 < x0 < x1 < length = {self.length:g} m", key="window.x0")
+        if not 0.0 < w.depth < self.depth:
+            raise SettingsError(f"the window's depth {w.depth:g} m must lie in (0, depth = "
+                                f"{self.depth:g} m): its bottom stays above the tank's",
+                                key="window.depth")
+        reach = self.wavemaker_reach()
+        if w.x0 <= reach:
+            raise SettingsError(f"the window's left side x0 = {w.x0:g} m must lie beyond the "
+                                f"wavemaker, which reaches x = {reach:.4g} m",
+                                key="window.x0")
+        b = self.beach
+        if b.x_end > b.x_start and w.x1 >= b.x_start:
+            raise SettingsError(f"the window's right side x1 = {w.x1:g} m must lie before the "
+                                f"beach, which starts at x = {b.x_start:g} m", key="window.x1")
+        left, right = w.x0 - reach, self.length - w.x1
+        n_left, n_right = self.window_split()
+        if n_left < 2 or n_right < 2:
+            raise SettingsError(f"the free surface beside the window ({left:.4g} m on the "
+                                f"left, {right:.4g} m on the right) gets {n_left} and "
+                                f"{n_right} of mesh.free_surface = {self.mesh.free_surface} "
+                                "elements; each piece needs at least 2", key="mesh.free_surface")
+        for i, x in enumerate(self.output.gauges):
+            if w.x0 < x < w.x1:
+                raise SettingsError(f"gauge x = {x} m lies inside the window [{w.x0:g}, "
+                                    f"{w.x1:g}] m, which has no fnbem free surface",
+                                    key=f"output.gauges[{i}]")
+        if self.output.line_depth < w.depth:
+            for i, x in enumerate(self.output.line_x):
+                if w.x0 <= x <= w.x1:
+                    raise SettingsError(f"line point x = {x} m at z = -{self.output.line_depth}"
+                                        f" m lies inside the window [{w.x0:g}, {w.x1:g}] x "
+                                        f"[-{w.depth:g}, 0] m", key=f"output.line_x[{i}]")
+
+    def window_split(self) -> tuple[int, int]:
+        """Elements of the free surface left and right of the window: mesh.free_surface
+        shared in proportion to the lengths at rest."""
+        w = self.window
+        left = w.x0 - self.rest_left_x
+        right = self.length - w.x1
+        n = self.mesh.free_surface
+        n_left = round(n * left / (left + right))
+        return n_left, n - n_left
