@@ -7,6 +7,14 @@ free surface (Dirichlet) and q on every other side (Neumann). Column j of the sy
 two collocation rows coincide; the row of the second node is replaced by a compatibility
 condition (Grilli & Svendsen 1990): continuity of phi, ``phi_N = phi_D`` at a
 Dirichlet-Neumann corner (phi_D known) and ``phi_b - phi_a = 0`` at a Neumann-Neumann corner.
+At a Dirichlet-Dirichlet corner (a window's corners) both fluxes are unknown and differ; one
+row stays the collocation, the other states that grad phi is one vector at the corner: with
+the tangential derivative phi_s along the window side that starts at the corner (along the
+left side, which ends there, at its top corner)::
+
+    q_o = (n_d . n_o) q_d + (tau_d . n_o) phi_s,d
+
+(d the data side, o the other one; n outward normals, tau = (-n_z, n_x)).
 """
 
 from __future__ import annotations
@@ -15,7 +23,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from . import _bem, _kernels
-from .geometry import FREE, Boundary, d_ds
+from .geometry import FREE, WINDOW, Boundary, d_ds, d_dt
 
 
 class SolveFailed(RuntimeError):
@@ -51,7 +59,48 @@ def system(bnd: Boundary, G: np.ndarray, H: np.ndarray, phi_d: np.ndarray,
             A[b, b] = 1.0
             A[b, a] = -1.0
             rhs[b] = 0.0
+    dirichlet_corners(bnd, A, rhs, phi_d)
     return A, rhs
+
+
+def dirichlet_corners(bnd: Boundary, A: np.ndarray, rhs: np.ndarray,
+                      phi_d: np.ndarray) -> None:
+    """Replace one row of each Dirichlet-Dirichlet double node by the corner condition of the
+    module docstring (in place; nothing to do without such corners). The coefficients of A
+    depend on the geometry only, the right-hand side on phi_d (three-point one-sided
+    phi_s along the window side)."""
+    D = bnd.dirichlet
+    for a, b in bnd.pairs:
+        if not (D[a] and D[b]):
+            continue
+        sa, sb = _segment_of(bnd, a), _segment_of(bnd, b)
+        after, before = sb.index[:3], sa.index[-3:][::-1]  # nodes away from the corner
+        if sb.motion == WINDOW:  # data from the start of the window side after the corner
+            data, node, row, other = after, b, a, before
+        else:  # data from the end of the window side before it (the left top corner)
+            data, node, row, other = before, a, b, after
+        td, nd, ps = _corner_frame(bnd, data, data is after, phi_d)
+        _, no, _ = _corner_frame(bnd, other, other is after, phi_d)
+        A[row] = 0.0
+        A[row, row] = 1.0
+        A[row, node] = -float(nd @ no)
+        rhs[row] = float(td @ no) * ps
+
+
+def _corner_frame(bnd: Boundary, nodes: np.ndarray, after: bool, phi: np.ndarray):
+    """At the corner node ``nodes[0]`` of a side (``nodes`` its first three nodes away from
+    the corner): the unit tangent pointing away from the corner, the outward normal and
+    dphi/ds along that tangent (three-point one-sided differences, as the free surface's
+    end nodes use). ``after``: the side starts at the corner (else it ends there)."""
+    xs, zs = bnd.nodes[nodes, 0], bnd.nodes[nodes, 1]
+    s = np.concatenate(([0.0], np.cumsum(np.hypot(np.diff(xs), np.diff(zs)))))
+    tx, tz, ps = d_dt(s, np.vstack((xs, zs, phi[nodes])))[:, 0]
+    nrm = np.hypot(tx, tz)
+    t = np.array([tx, tz]) / nrm
+    # outward normal: the boundary direction turned clockwise; the boundary runs away from
+    # the corner on the side after it and towards it on the side before it
+    n = np.array([t[1], -t[0]]) if after else np.array([-t[1], t[0]])
+    return t, n, ps
 
 
 def unpack(bnd: Boundary, x: np.ndarray, phi_d: np.ndarray,
@@ -159,6 +208,7 @@ def solve(bnd: Boundary, phi_d: np.ndarray, q_n: np.ndarray, lin: LinearSolver,
     else:
         rhs = _kernels.mixed_system_inplace(G, H, bnd.dirichlet, phi_d, q_n, bnd.pairs)
         A, G, H = H, None, None
+    dirichlet_corners(bnd, A, rhs, phi_d)
     x = lin.solve(A, rhs, fresh, bnd.nodes)
     phi, q = unpack(bnd, x, phi_d, q_n)
     return phi, q, G, H
@@ -168,12 +218,17 @@ def surface_velocity(bnd: Boundary, phi: np.ndarray, q: np.ndarray) -> np.ndarra
     """Fluid velocity (u, w) at the free-surface nodes, LEFT TO RIGHT, shape (2, n).
 
     Interior nodes: ``u = q n + phi_s tau`` with tau, phi_s from three-point differences along
-    the surface. End nodes (double nodes with a wall): the two normal derivatives, q of the
-    surface side along the surface normal and q of the wall side along the wall normal, give
-    grad phi from a 2x2 system -- so the end node moves exactly with the wall's normal
-    velocity and stays on it.
+    the surface. End nodes (double nodes with a wall or a window side): the two normal
+    derivatives, q of the surface side along the surface normal and q of the other side along
+    its normal, give grad phi from a 2x2 system -- so an end node on a wall moves exactly with
+    the wall's normal velocity and stays on it. Beside a window, each piece of the free
+    surface on its own.
     """
-    fs = bnd.fs
+    pieces = [s for s in bnd.segments if s.motion == FREE][::-1]  # left to right
+    return np.hstack([_piece_velocity(bnd, fs, phi, q) for fs in pieces])
+
+
+def _piece_velocity(bnd: Boundary, fs, phi: np.ndarray, q: np.ndarray) -> np.ndarray:
     idx = fs.index[::-1]  # left to right
     x, z = bnd.nodes[idx, 0], bnd.nodes[idx, 1]
     ds = d_ds(x, z, np.vstack((x, z, phi[idx])))

@@ -6,6 +6,14 @@ The boundary is a closed counter-clockwise polygon of straight segments in this 
 
 where the left side is one segment (fixed wall, piston, flap face; plus the fixed wall below a
 flap's hinge) or three (plunger box: vertical face, flat bottom, left wall below the box).
+With a window ``[x0, x1] x [-d, free surface]`` cut out of the fluid the free surface is in two
+pieces and the window's three sides lie between them::
+
+    ..., free surface (far wall -> x1), window_right (x = x1, down), window_bottom (z = -d,
+    x1 -> x0), window_left (x = x0, up), free surface (x0 -> wavemaker), left side
+
+The free-surface state (x, z, phi) is kept left to right, the piece left of the window first;
+the window's sides end at the free-surface end nodes above them.
 Each segment owns its nodes; where two segments meet there is a double node (two nodes with
 equal coordinates), as the shared kernel expects. Only free-surface nodes are state (they
 move with the fluid); the nodes of the other segments are laid out again at every stage from
@@ -24,6 +32,8 @@ from cosim.signals import Signal
 from cosim.waves import oscillation
 
 FIXED, TRANSLATE, ROTATE, MATCHING, FREE = "fixed", "translate", "rotate", "matching", "free"
+WINDOW = "window"  # Dirichlet sides whose phi comes from set_interface
+WINDOW_SEGMENTS = ("window_right", "window_bottom", "window_left")
 
 
 @dataclass
@@ -64,6 +74,27 @@ class Boundary:
     @property
     def fs(self) -> Segment:
         return self.segment("free_surface")
+
+    @property
+    def fs_nodes(self) -> np.ndarray:
+        """Indices of the free-surface nodes, left to right (the order of the state)."""
+        idx = [s.index for s in self.segments if s.motion == FREE]
+        return np.concatenate(idx)[::-1] if len(idx) > 1 else idx[0][::-1]
+
+    @property
+    def free(self) -> np.ndarray:
+        """(N,) bool: free-surface nodes."""
+        out = np.zeros(self.nodes.shape[0], dtype=bool)
+        for s in self.segments:
+            if s.motion == FREE:
+                out[s.start:s.stop] = True
+        return out
+
+    @property
+    def window_nodes(self) -> np.ndarray:
+        """Indices of the window's nodes in boundary order (right side down, bottom, left side
+        up; the corners' double nodes both)."""
+        return np.concatenate([self.segment(n).index for n in WINDOW_SEGMENTS])
 
 
 class WavemakerMotion:
@@ -147,6 +178,9 @@ class Tank:
         self.shape = wm.shape
         self.hinge_z = wm.hinge_z
         m = s.mesh
+        self.window = s.window if s.window.on else None
+        # free-surface nodes left of the window (all of them without one)
+        self.n_left = s.window_split()[0] + 1 if self.window else m.free_surface + 1
         if self.kind == "plunger":
             below = self.hb - self.draft
             self.n_below = max(2, round(m.walls * below / self.hb))
@@ -183,9 +217,30 @@ class Tank:
     def rest_left_x(self) -> float:
         return self.width if self.kind == "plunger" else 0.0
 
+    def rest_surface_x(self, t: float) -> np.ndarray:
+        """x of the free-surface nodes spaced evenly (on each piece beside a window), left to
+        right, with the wavemaker's end at its still-water position at t."""
+        x_left = self.left_x(t, 0.0)
+        n = self.mesh.free_surface
+        if self.window is None:
+            return np.linspace(x_left, self.length, n + 1)
+        w = self.window
+        return np.concatenate((np.linspace(x_left, w.x0, self.n_left),
+                               np.linspace(w.x1, self.length, n + 2 - self.n_left)))
+
+    def pieces(self) -> list[slice]:
+        """Slices of the left-to-right free-surface state, one per piece."""
+        if self.window is None:
+            return [slice(None)]
+        return [slice(0, self.n_left), slice(self.n_left, None)]
+
     def snap_ends(self, t: float, x: np.ndarray, z: np.ndarray) -> None:
-        """Put the free-surface end nodes (left-to-right arrays) exactly on the end walls."""
+        """Put the free-surface end nodes (left-to-right arrays) exactly on the end walls
+        (and on the window's sides)."""
         x[-1] = self.length
+        if self.window is not None:
+            x[self.n_left - 1] = self.window.x0
+            x[self.n_left] = self.window.x1
         if self.kind == "flap":
             # project the end node onto the flap line through the hinge
             s, _, _ = self.motion(t)
@@ -217,8 +272,11 @@ class Tank:
         pts = _line((L, -hb), (L, z[-1]), graded(m.walls, m.wall_grading))
         pieces.append(("right_wall", pts, FIXED, zero, zero, None))
         # free surface, right to left
-        pts = np.column_stack((x[::-1], z[::-1]))
-        pieces.append(("free_surface", pts, FREE, zero, zero, None))
+        if self.window is None:
+            pts = np.column_stack((x[::-1], z[::-1]))
+            pieces.append(("free_surface", pts, FREE, zero, zero, None))
+        else:
+            pieces.extend(self._window_pieces(x, z))
         # left side, top to bottom
         ztop = z[0]
         if self.kind in ("none", "piston"):
@@ -260,6 +318,25 @@ class Tank:
             raise ValueError(self.kind)
         return assemble_boundary(pieces, matching_qn)
 
+    def _window_pieces(self, x, z) -> list:
+        """The free surface right of the window, the window's three sides, the free surface
+        left of it (boundary order)."""
+        w, k, m = self.window, self.n_left, self.window
+        zero = np.zeros(2)
+        right = np.column_stack((x[:k - 1:-1], z[:k - 1:-1]))
+        left = np.column_stack((x[k - 1::-1], z[k - 1::-1]))
+        side = np.linspace(0, 1, m.sides + 1)
+        return [
+            ("free_surface_right", right, FREE, zero, zero, None),
+            ("window_right", _line((w.x1, z[k]), (w.x1, -w.depth), side), WINDOW, zero, zero,
+             None),
+            ("window_bottom", _line((w.x1, -w.depth), (w.x0, -w.depth),
+                                    np.linspace(0, 1, m.bottom + 1)), WINDOW, zero, zero, None),
+            ("window_left", _line((w.x0, -w.depth), (w.x0, z[k - 1]), side), WINDOW, zero, zero,
+             None),
+            ("free_surface_left", left, FREE, zero, zero, None),
+        ]
+
 
 def assemble_boundary(pieces, matching_qn=None) -> Boundary:
     """Join segment point lists into nodes, elements, double-node pairs and Neumann data."""
@@ -286,7 +363,7 @@ def assemble_boundary(pieces, matching_qn=None) -> Boundary:
         idx = seg.index
         nxt = segments[(i + 1) % len(segments)]
         pairs.append((seg.stop - 1, nxt.start))
-        if seg.motion == FREE:
+        if seg.motion in (FREE, WINDOW):
             dirichlet[idx] = True
         elif seg.motion == TRANSLATE:
             qn[idx] = seg.velocity @ seg.normal
