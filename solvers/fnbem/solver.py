@@ -11,12 +11,22 @@ integrated by the classical fourth-order Runge-Kutta scheme (four boundary-value
 step). An absorbing beach adds ``-nu(x) phi`` and ``-nu(x) z`` to the two equations. The
 wavemaker (piston, flap or plunger box) and the end walls are Neumann boundaries with the
 body's normal velocity.
+
+With a window (``[window]``) the rectangle [x0, x1] x [-d, free surface] is cut out of the
+fluid: its sides and bottom are the Dirichlet boundary ``window`` (phi from set_interface),
+and the free-surface end nodes on its sides move vertically only (semi-Lagrangian), by the
+kinematic condition of a node at fixed x::
+
+    d eta/dt = w - u eta_x
+
+with eta_x the free surface's one-sided three-point difference at the end; their phi is the
+window's at the sides' top nodes (the same points).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -28,8 +38,15 @@ from cosim.signals import Signal
 from cosim.solver import Estimate, Extent, Geometry, RecordedInput
 
 from . import _bem, _kernels, initial
-from .bvp import LinearSolver, SolveFailed, segment_velocity, solve, surface_velocity
-from .geometry import ROTATE, TRANSLATE, Boundary, Tank, d2_dt2, d_dt
+from .bvp import (
+    LinearSolver,
+    SolveFailed,
+    dirichlet_corners,
+    segment_velocity,
+    solve,
+    surface_velocity,
+)
+from .geometry import ROTATE, TRANSLATE, WINDOW_SEGMENTS, Boundary, Tank, d2_dt2, d_dt
 from .monitors import gauge, kinetic_energy, potential_moment, segment_force, volume
 from .settings import Settings
 
@@ -64,7 +81,8 @@ class FNBEMSolver(Solver):
 
     Boundaries: ``matching`` (only with ``bottom = "matching"``) provides phi, u_x, u_z at its
     nodes and accepts u_z (global vertical velocity; dphi/dn = -u_z for the outward normal
-    (0, -1)).
+    (0, -1)). ``window`` (only with a ``[window]``) provides phi, u_n, u_t, u_x, u_z at its
+    nodes and accepts phi there (:meth:`get_interface`).
     """
 
     Settings = Settings
@@ -81,6 +99,13 @@ class FNBEMSolver(Solver):
         self._matching_qn = (np.zeros(settings.mesh.bottom + 1)
                              if settings.bottom == "matching" else None)
         self._matching_q0 = None if self._matching_qn is None else self._matching_qn.copy()
+        # window: phi last set and in effect at self.time, and the volume that has left the
+        # fluid through it since the start
+        w = settings.window
+        n_window = 2 * (w.sides + 1) + w.bottom + 1 if w.on else 0
+        self._window_phi = np.zeros(n_window) if w.on else None
+        self._window_phi0 = None if self._window_phi is None else self._window_phi.copy()
+        self._outflow = 0.0
         self._step = (0.0, 1.0)  # (start, length) of the advance being taken
         self._in_advance = False
         self.refs = {}
@@ -94,7 +119,8 @@ class FNBEMSolver(Solver):
     @classmethod
     def geometry(cls, settings: Settings) -> Geometry:
         """The tank x in [0, length] above z = -depth (or above the matching line z =
-        -matching_depth, whose nodes are spaced evenly), its gauges and the plunger's bottom."""
+        -matching_depth, whose nodes are spaced evenly), the window, its gauges and the
+        plunger's bottom."""
         s, m = settings, settings.mesh
         hb = s.bottom_depth
         key = "matching_depth" if s.bottom == "matching" else "depth"
@@ -105,6 +131,11 @@ class FNBEMSolver(Solver):
             bounds["matching"] = Extent("the matching line", (0.0, s.length), (-hb, -hb),
                                         {**edges, "z1": (key, hb)},
                                         points=tuple(np.linspace(0.0, s.length, m.bottom + 1)))
+        w = s.window
+        if w.on:
+            bounds["window"] = Extent("the window", (w.x0, w.x1), (-w.depth, 0.0),
+                                      {"x0": ("window.x0", w.x0), "x1": ("window.x1", w.x1),
+                                       "z0": ("window.depth", w.depth)})
         inside = [Extent("the gauge", (x, x), (-math.inf, math.inf),
                          {"x0": (f"output.gauges[{i}]", x), "x1": (f"output.gauges[{i}]", x)})
                   for i, x in enumerate(s.output.gauges)]
@@ -116,13 +147,15 @@ class FNBEMSolver(Solver):
                 {"x1": ("wavemaker.width", wm.width), "z0": ("wavemaker.draft", wm.draft)}))
         shortest = min(s.length / m.free_surface, s.length / m.bottom,
                        hb / m.walls / m.wall_grading)
+        if w.on:
+            shortest = min(shortest, (w.x1 - w.x0) / w.bottom, w.depth / w.sides)
         return Geometry(shortest, domain, bounds, tuple(inside))
 
     @classmethod
     def estimate(cls, settings: Settings) -> Estimate:
         """Elements of the boundary at rest; :attr:`DENSE_MATRICES` dense (N, N) matrices."""
         tank = Tank(settings)
-        x = np.linspace(tank.left_x(0.0, 0.0), settings.length, settings.mesh.free_surface + 1)
+        x = tank.rest_surface_x(0.0)
         z = np.zeros_like(x)
         tank.snap_ends(0.0, x, z)
         bnd = tank.boundary(0.0, x, z)
@@ -140,21 +173,20 @@ class FNBEMSolver(Solver):
 
     # --- lifecycle -------------------------------------------------------------------------
     def initialize(self, t0: float) -> None:
-        s = self.settings
-        n = s.mesh.free_surface
-        x = np.linspace(self.tank.left_x(t0, 0.0), s.length, n + 1)
+        x = self.tank.rest_surface_x(t0)
         z, phi = self._initial_surface(x)
         self.tank.snap_ends(t0, x, z)
         self.x, self.z, self.phi = x, z, phi
         self.time = float(t0)
         self.steps = 0
+        self._outflow = 0.0
         self._stage = None
         st = self._current()
         still = self.tank.boundary(t0, x, np.zeros_like(z), self._matching_qn)
         self.refs = {
             "volume0": volume(st.bnd),
             "moment_rest": potential_moment(still),
-            "spacing0": float(np.mean(np.diff(x))),
+            "spacing0": float(np.mean(self._spacings(x, np.zeros_like(x), dx_only=True))),
         }
         self.refs["energy0"] = self._energy(st)[2]
 
@@ -186,9 +218,10 @@ class FNBEMSolver(Solver):
 
     def _solve_stage(self, t: float, x, z, phi_fs, fresh: bool) -> Stage:
         bnd = self.tank.boundary(t, x, z, self._matching_at(t))
-        fs = bnd.fs
         phi_d = np.zeros(bnd.nodes.shape[0])
-        phi_d[fs.index] = phi_fs[::-1]
+        phi_d[bnd.fs_nodes] = phi_fs
+        if self._window_phi is not None:
+            self._window_data(bnd, phi_d, self._window_at(t))
         # intermediate RK stages (not fresh) need no G, H afterwards: build A over H
         phi, q, G, H = solve(bnd, phi_d, bnd.qn, self.lin, fresh=fresh, keep=fresh)
         vel = surface_velocity(bnd, phi, q)
@@ -206,6 +239,31 @@ class FNBEMSolver(Solver):
         r = min(max((t - t0) / dt, 0.0), 1.0)
         return self._matching_q0 + r * (self._matching_qn - self._matching_q0)
 
+    def _window_data(self, bnd: Boundary, phi_d: np.ndarray, window_phi: np.ndarray) -> None:
+        """Window phi into phi_d (boundary order). The free-surface end nodes on the window's
+        sides take the phi of the sides' top nodes, the same points: the window's data own
+        the corner, so that phi is continuous there."""
+        phi_d[bnd.window_nodes] = window_phi
+        fs = bnd.fs_nodes
+        k = self.tank.n_left
+        phi_d[fs[k]] = phi_d[bnd.segment("window_right").start]
+        phi_d[fs[k - 1]] = phi_d[bnd.segment("window_left").stop - 1]
+
+    def _window_top(self, t: float) -> tuple[float, float]:
+        """phi of the window's top nodes at t: (left side, right side)."""
+        phi = self._window_at(t)
+        return float(phi[-1]), float(phi[0])
+
+    def _window_at(self, t: float) -> np.ndarray:
+        """Window phi at time t: held, or linear over an advance (as :meth:`_matching_at`)."""
+        if self.settings.window.in_time == "hold":
+            return self._window_phi
+        if not self._in_advance:
+            return self._window_phi0
+        t0, dt = self._step
+        r = min(max((t - t0) / dt, 0.0), 1.0)
+        return self._window_phi0 + r * (self._window_phi - self._window_phi0)
+
     def _rates(self, st: Stage, x, z, phi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         u, w = st.vel
         nu = self._nu(x)
@@ -217,7 +275,36 @@ class FNBEMSolver(Solver):
             wts = nu * np.gradient(x)
             z_nu = float(np.sum(wts * z) / np.sum(wts))
             dz = w - nu * (z - z_nu)
-        return u, dz, -g * z + 0.5 * (u * u + w * w) - nu * phi
+        dphi = -g * z + 0.5 * (u * u + w * w) - nu * phi
+        if self._window_phi is None:
+            return u, dz, dphi
+        # the end nodes on the window's sides move vertically only (semi-Lagrangian)
+        dx, dz = u.copy(), dz.copy()
+        k = self.tank.n_left
+        left, right = slice(k - 3, k), slice(k, k + 3)
+        for j, eta_x in ((k - 1, d_dt(x[left], z[left])[-1]), (k, d_dt(x[right], z[right])[0])):
+            dx[j] = 0.0
+            w_rel = w[j] - u[j] * eta_x
+            dz[j] = w_rel + (dz[j] - w[j])  # the beach's relaxation term, if any, kept
+            dphi[j] = 0.0  # the window's phi (see _window_data)
+        return dx, dz, dphi
+
+    def _flux(self, st: Stage) -> float:
+        """Volume flux out of the fluid through the window, ``int dphi/dn ds``, m^2/s (q
+        linear on each element)."""
+        total = 0.0
+        for name in WINDOW_SEGMENTS:
+            i = st.bnd.segment(name).index
+            L = np.hypot(*np.diff(st.bnd.nodes[i], axis=0).T)
+            total += float(np.sum(L * 0.5 * (st.q[i][:-1] + st.q[i][1:])))
+        return total
+
+    def _spacings(self, x: np.ndarray, z: np.ndarray, dx_only: bool = False) -> np.ndarray:
+        """Node spacings within each free-surface piece (the gap over a window left out)."""
+        out = []
+        for p in self.tank.pieces():
+            out.append(np.diff(x[p]) if dx_only else np.hypot(np.diff(x[p]), np.diff(z[p])))
+        return out[0] if len(out) == 1 else np.concatenate(out)
 
     def _current(self) -> Stage:
         if self._stage is None:
@@ -248,18 +335,25 @@ class FNBEMSolver(Solver):
             self._in_advance = False
         if self._matching_qn is not None:
             self._matching_q0 = self._matching_qn.copy()
+        if self._window_phi is not None:
+            self._window_phi0 = self._window_phi.copy()
 
     def _rk4(self, dt: float) -> None:
         t0 = self.time
         y0 = (self.x, self.z, self.phi)
+        stages = []
         try:
-            k1 = self._rates(self._current(), *y0)
+            stages.append(self._current())
+            k1 = self._rates(stages[-1], *y0)
             y = [a + 0.5 * dt * k for a, k in zip(y0, k1, strict=True)]
-            k2 = self._rates(self._solve_stage(t0 + 0.5 * dt, *y, False), *y)
+            stages.append(self._solve_stage(t0 + 0.5 * dt, *y, False))
+            k2 = self._rates(stages[-1], *y)
             y = [a + 0.5 * dt * k for a, k in zip(y0, k2, strict=True)]
-            k3 = self._rates(self._solve_stage(t0 + 0.5 * dt, *y, False), *y)
+            stages.append(self._solve_stage(t0 + 0.5 * dt, *y, False))
+            k3 = self._rates(stages[-1], *y)
             y = [a + dt * k for a, k in zip(y0, k3, strict=True)]
-            k4 = self._rates(self._solve_stage(t0 + dt, *y, False), *y)
+            stages.append(self._solve_stage(t0 + dt, *y, False))
+            k4 = self._rates(stages[-1], *y)
         except SolveFailed as exc:
             raise SolverDiverged(f"{exc} during the step from t = {t0:.6g} s", solver=self.name,
                                  time=t0) from None
@@ -268,15 +362,23 @@ class FNBEMSolver(Solver):
         t1 = t0 + dt
         self._check(t1, x, z, phi)
         self.tank.snap_ends(t1, x, z)
+        if self._window_phi is not None:
+            k = self.tank.n_left
+            phi[k - 1], phi[k] = self._window_top(t1)
         self.steps += 1
         s = self.settings
-        ratio = np.max(np.diff(x)) / np.min(np.diff(x))
+        dx = self._spacings(x, z, dx_only=True)
+        ratio = np.max(dx) / np.min(dx)
         if (s.regrid_interval and self.steps % s.regrid_interval == 0) or (
                 s.regrid_ratio and ratio > s.regrid_ratio):
             x, z, phi = self._regrid(x, z, phi)
         if s.smoothing_interval and self.steps % s.smoothing_interval == 0:
-            z, phi = lhc_smooth(z), lhc_smooth(phi)
+            z, phi = self._piecewise(lhc_smooth, z), self._piecewise(lhc_smooth, phi)
         self._check_spacing(t1, x, z)
+        if self._window_phi is not None:
+            # the window's volume flux with the RK4 weights of the step
+            f = [self._flux(st) for st in stages]
+            self._outflow += dt / 6.0 * (f[0] + 2.0 * f[1] + 2.0 * f[2] + f[3])
         self.x, self.z, self.phi = x, z, phi
         self.time = t1
         self._stage = None
@@ -296,6 +398,14 @@ class FNBEMSolver(Solver):
             self._fail(t, f"free-surface nodes crossed between x = {x[j]:.4g} m and "
                        f"{x[j + 1]:.4g} m (overturning wave or node crossing)")
         slope = np.abs(np.diff(z)) / dx
+        if self._window_phi is not None:
+            k = self.tank.n_left
+            slope[k - 1] = 0.0  # over the window: no surface there
+            zb = -self.settings.window.depth
+            for j in (k - 1, k):
+                if z[j] <= zb:
+                    self._fail(t, f"the free surface at the window's side (x = {x[j]:.4g} m) "
+                               f"came down to the window's bottom z = {zb:.4g} m")
         if np.max(slope) > self.settings.max_slope:
             j = int(np.argmax(slope))
             self._fail(t, f"wave breaking: surface slope {slope[j]:.3g} > max_slope "
@@ -310,18 +420,31 @@ class FNBEMSolver(Solver):
             self._fail(t, f"the free surface touched the bottom at x = {x[j]:.4g} m")
 
     def _check_spacing(self, t, x, z) -> None:
-        sp = np.hypot(np.diff(x), np.diff(z))
+        sp = self._spacings(x, z)
         lim = self.settings.min_spacing * self.refs["spacing0"]
         if np.min(sp) < lim:
             j = int(np.argmin(sp))
+            if self._window_phi is not None and j >= self.tank.n_left - 1:
+                j += 1  # index into x past the gap
             self._fail(t, f"free-surface nodes crowding at x = {x[j]:.4g} m (spacing "
                        f"{sp[j]:.3g} m < {lim:.3g} m; enable regridding)")
 
     def _regrid(self, x, z, phi):
         """Redistribute free-surface nodes evenly in x between the end nodes (cubic splines of
-        z(x) and phi(x); the ends stay)."""
-        xn = np.linspace(x[0], x[-1], x.size)
-        return xn, CubicSpline(x, z)(xn), CubicSpline(x, phi)(xn)
+        z(x) and phi(x); the ends stay), each piece beside a window on its own."""
+        out = []
+        for p in self.tank.pieces():
+            xp = x[p]
+            xn = np.linspace(xp[0], xp[-1], xp.size)
+            out.append((xn, CubicSpline(xp, z[p])(xn), CubicSpline(xp, phi[p])(xn)))
+        if len(out) == 1:
+            return out[0]
+        return tuple(np.concatenate(parts) for parts in zip(*out, strict=True))
+
+    def _piecewise(self, f, a: np.ndarray) -> np.ndarray:
+        """f applied to each free-surface piece of a."""
+        parts = [f(a[p]) for p in self.tank.pieces()]
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
     def max_stable_dt(self) -> float:
         """``courant * min(2.8 / omega_max, ds_min / |u|_max)``: RK4 is stable for oscillations
@@ -329,7 +452,7 @@ class FNBEMSolver(Solver):
         the shortest wave it carries, omega_max^2 = g pi / ds_min (wavelength 2 ds_min, deep
         water); the second bound keeps nodes from overtaking each other within a step."""
         st = self._current()
-        sp = float(np.min(np.hypot(np.diff(self.x), np.diff(self.z))))
+        sp = float(np.min(self._spacings(self.x, self.z)))
         omega_max = math.sqrt(self.settings.gravity * math.pi / sp)
         umax = float(np.max(np.hypot(*st.vel)))
         limit = 2.8 / omega_max
@@ -370,8 +493,7 @@ class FNBEMSolver(Solver):
         face, the rotated normal times the angular rate for a flap."""
         bnd = st.bnd
         s = self.settings
-        fs = bnd.fs
-        idx = fs.index[::-1]
+        idx = bnd.fs_nodes
         u, w = st.vel
         pt_d = np.zeros(bnd.nodes.shape[0])
         zf = bnd.nodes[idx, 1]
@@ -390,7 +512,14 @@ class FNBEMSolver(Solver):
             phi_ss = d2_dt2(sarc, st.phi[i])
             dq_ds = d_dt(sarc, st.q[i])
             qt[i] = (A @ n + (V - grad) @ dn + (V @ n) * phi_ss - (V @ tau) * dq_ds)
+        if self._window_phi is not None:
+            # phi_t on the window: the rate of the phi in effect (0 while it is held)
+            rate = np.zeros_like(self._window_phi)
+            if s.window.in_time == "linear" and self._in_advance:
+                rate = (self._window_phi - self._window_phi0) / self._step[1]
+            self._window_data(bnd, pt_d, rate)
         A, rhs = _kernels.mixed_system(st.G, st.H, bnd.dirichlet, pt_d, qt, bnd.pairs)
+        dirichlet_corners(bnd, A, rhs, pt_d)
         x = self.lin.side_solve(A, rhs)
         return np.where(bnd.dirichlet, pt_d, x)
 
@@ -446,7 +575,7 @@ class FNBEMSolver(Solver):
     def snapshot(self) -> dict[str, np.ndarray]:
         st = self._current()
         return {"points": st.bnd.nodes.copy(), "phi": st.phi.copy(), "dphi_dn": st.q.copy(),
-                "free_surface": st.bnd.dirichlet.astype(float)}
+                "free_surface": st.bnd.free.astype(float)}
 
     def field_info(self) -> dict[str, tuple[str, str]]:
         return {
@@ -470,6 +599,11 @@ class FNBEMSolver(Solver):
                          "output.line_x"),
             "line_u_x": ("m/s", "horizontal velocity on the sampling line"),
             "line_u_z": ("m/s", "vertical velocity on the sampling line"),
+            "window_flux": ("m^2/s", "volume flux out of the fluid into the window, per unit "
+                            "width"),
+            "window_outflow": ("m^2", "volume that has left the fluid through the window since "
+                               "the start (time integral of window_flux)"),
+            "volume_balance": ("m^2", "volume_change plus window_outflow: the volume error"),
         }
 
     def series(self) -> dict[str, float | np.ndarray]:
@@ -489,18 +623,36 @@ class FNBEMSolver(Solver):
         if s.output.line_x:
             phi, ux, uz = self.line_values()
             out["line_phi"], out["line_u_x"], out["line_u_z"] = phi, ux, uz
+        if self._window_phi is not None:
+            out["window_flux"] = self._flux(st)
+            out["window_outflow"] = self._outflow
+            out["volume_balance"] = out["volume_change"] + self._outflow
         return out
 
     # --- interfaces ------------------------------------------------------------------------
     def boundaries(self):
-        if self.settings.bottom != "matching":
-            return {}
-        return {"matching": CBoundary("matching", provides=("phi", "u_x", "u_z"),
-                                      accepts=("u_z",))}
+        out = {}
+        if self.settings.bottom == "matching":
+            out["matching"] = CBoundary("matching", provides=("phi", "u_x", "u_z"),
+                                        accepts=("u_z",))
+        if self._window_phi is not None:
+            out["window"] = CBoundary("window", provides=("phi", "u_n", "u_t", "u_x", "u_z"),
+                                      accepts=("phi",))
+        return out
 
     def get_interface(self, name: str) -> Interface:
+        """The boundary's nodes, outward normals and fields at self.time.
+
+        ``matching``: phi, u_x (= dphi/ds along it), u_z. ``window``: its nodes in boundary
+        order (the right side from the free surface down, the bottom from x1 to x0, the left
+        side up to the free surface; both nodes of each corner), the normals out of the
+        fluid (into the window), phi (the phi in effect; at the two top nodes the free
+        surface's), u_n = dphi/dn along the normal, u_t = dphi/ds along the tangent
+        (-n_z, n_x) (the boundary's direction), u_x, u_z."""
         self._boundary(name)
         st = self._current()
+        if name == "window":
+            return self._window_interface(st)
         seg = st.bnd.segment("matching")
         i = seg.index
         vel = segment_velocity(st.bnd, seg, st.phi, st.q)
@@ -509,8 +661,40 @@ class FNBEMSolver(Solver):
         return Interface(pts, normals, {"phi": st.phi[i].copy(), "u_x": vel[0], "u_z": -st.q[i]},
                          time=self.time)
 
+    def _window_interface(self, st: Stage) -> Interface:
+        pts, normals, fields = [], [], {k: [] for k in ("phi", "u_n", "u_t", "u_x", "u_z")}
+        for name in WINDOW_SEGMENTS:
+            seg = st.bnd.segment(name)
+            i = seg.index
+            vel = segment_velocity(st.bnd, seg, st.phi, st.q)
+            n = seg.normal
+            pts.append(st.bnd.nodes[i])
+            normals.append(np.tile(n, (i.size, 1)))
+            fields["phi"].append(st.phi[i])
+            fields["u_n"].append(st.q[i])
+            fields["u_t"].append(-n[1] * vel[0] + n[0] * vel[1])
+            fields["u_x"].append(vel[0])
+            fields["u_z"].append(vel[1])
+        return Interface(np.vstack(pts), np.vstack(normals),
+                         {k: np.concatenate(v) for k, v in fields.items()}, time=self.time)
+
     def set_interface(self, name: str, interface: Interface) -> None:
+        """``matching``: u_z at its nodes. ``window``: phi at its nodes (the order of
+        :meth:`get_interface`), held over the next advance or, with ``window.in_time =
+        "linear"``, reached linearly at its end; the two top nodes take the free surface's
+        phi instead."""
         self._boundary(name)
+        if name == "window":
+            phi = interface["phi"]
+            n = self._window_phi.size
+            if phi.shape != (n,):
+                raise ValueError(f"solver '{self.name}': boundary 'window' expects phi at its "
+                                 f"{n} nodes, got {phi.shape[0]} values")
+            self._window_phi = np.asarray(phi, dtype=float).copy()
+            if self.settings.window.in_time == "hold":
+                self._window_phi0 = self._window_phi.copy()
+            self._stage = None
+            return
         uz = interface["u_z"]
         n = self.settings.mesh.bottom + 1
         if uz.shape != (n,):
@@ -528,6 +712,10 @@ class FNBEMSolver(Solver):
         if self._matching_qn is not None:
             st["matching_qn"] = self._matching_qn.copy()
             st["matching_q0"] = self._matching_q0.copy()
+        if self._window_phi is not None:
+            st["window_phi"] = self._window_phi.copy()
+            st["window_phi0"] = self._window_phi0.copy()
+            st["window_outflow"] = self._outflow
         for k, v in self.refs.items():
             st["ref_" + k] = v
         if self.lin.lu_nodes is not None:
@@ -544,6 +732,10 @@ class FNBEMSolver(Solver):
         if "matching_qn" in state:
             self._matching_qn = np.array(state["matching_qn"], dtype=float)
             self._matching_q0 = np.array(state["matching_q0"], dtype=float)
+        if "window_phi" in state:
+            self._window_phi = np.array(state["window_phi"], dtype=float)
+            self._window_phi0 = np.array(state["window_phi0"], dtype=float)
+            self._outflow = float(state["window_outflow"])
         self.refs = {k[4:]: float(v) for k, v in state.items() if k.startswith("ref_")}
         self._stage = None
         self.lin.lu = None
@@ -553,7 +745,8 @@ class FNBEMSolver(Solver):
             nodes = np.array(state["lu_nodes"], dtype=float)
             G, H = _bem.influence_matrices(nodes, topo.elements)
             zero = np.zeros(nodes.shape[0])
-            A, _ = _kernels.mixed_system(G, H, topo.dirichlet, zero, zero, topo.pairs)
+            A, rhs = _kernels.mixed_system(G, H, topo.dirichlet, zero, zero, topo.pairs)
+            dirichlet_corners(replace(topo, nodes=nodes), A, rhs, zero)
             self.lin.factor(A, nodes)
             self.lin.stale = bool(state["lu_stale"])
 
