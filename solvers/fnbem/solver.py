@@ -76,6 +76,21 @@ def lhc_smooth(f: np.ndarray) -> np.ndarray:
     return out
 
 
+def along_side(zg: np.ndarray, fg: np.ndarray, zc: np.ndarray) -> np.ndarray:
+    """Values fg given at heights zg on a vertical side at heights zc: linear interpolation
+    between the given points, linear extrapolation above the highest and below the lowest
+    (a node at a given height takes its value exactly)."""
+    o = np.argsort(zg)
+    zg, fg = zg[o], fg[o]
+    out = np.interp(zc, zg, fg)
+    above, below = zc > zg[-1], zc < zg[0]
+    if above.any():
+        out[above] = fg[-1] + (fg[-1] - fg[-2]) / (zg[-1] - zg[-2]) * (zc[above] - zg[-1])
+    if below.any():
+        out[below] = fg[0] + (fg[1] - fg[0]) / (zg[1] - zg[0]) * (zc[below] - zg[0])
+    return out
+
+
 class FNBEMSolver(Solver):
     """Fully nonlinear BEM wave tank; also the upper region of a hybrid (bottom='matching').
 
@@ -105,6 +120,7 @@ class FNBEMSolver(Solver):
         n_window = 2 * (w.sides + 1) + w.bottom + 1 if w.on else 0
         self._window_phi = np.zeros(n_window) if w.on else None
         self._window_phi0 = None if self._window_phi is None else self._window_phi.copy()
+        self._window_z = self._window_z0 = None  # heights of the points phi was given at
         self._outflow = 0.0
         self._step = (0.0, 1.0)  # (start, length) of the advance being taken
         self._in_advance = False
@@ -180,6 +196,10 @@ class FNBEMSolver(Solver):
         self.time = float(t0)
         self.steps = 0
         self._outflow = 0.0
+        if self._window_phi is not None:
+            bnd = self.tank.boundary(t0, x, z)
+            self._window_z = bnd.nodes[bnd.window_nodes, 1].copy()
+            self._window_z0 = self._window_z.copy()
         self._stage = None
         st = self._current()
         still = self.tank.boundary(t0, x, np.zeros_like(z), self._matching_qn)
@@ -221,7 +241,7 @@ class FNBEMSolver(Solver):
         phi_d = np.zeros(bnd.nodes.shape[0])
         phi_d[bnd.fs_nodes] = phi_fs
         if self._window_phi is not None:
-            self._window_data(bnd, phi_d, self._window_at(t))
+            self._window_data(bnd, phi_d, self._window_on(bnd, t))
         # intermediate RK stages (not fresh) need no G, H afterwards: build A over H
         phi, q, G, H = solve(bnd, phi_d, bnd.qn, self.lin, fresh=fresh, keep=fresh)
         vel = surface_velocity(bnd, phi, q)
@@ -249,20 +269,50 @@ class FNBEMSolver(Solver):
         phi_d[fs[k]] = phi_d[bnd.segment("window_right").start]
         phi_d[fs[k - 1]] = phi_d[bnd.segment("window_left").stop - 1]
 
-    def _window_top(self, t: float) -> tuple[float, float]:
-        """phi of the window's top nodes at t: (left side, right side)."""
-        phi = self._window_at(t)
-        return float(phi[-1]), float(phi[0])
+    def _window_sides(self) -> tuple[slice, slice, slice]:
+        """Slices of the window's nodes (boundary order): right side, bottom, left side."""
+        w = self.settings.window
+        n = w.sides + 1
+        return slice(0, n), slice(n, n + w.bottom + 1), slice(n + w.bottom + 1, None)
 
-    def _window_at(self, t: float) -> np.ndarray:
-        """Window phi at time t: held, or linear over an advance (as :meth:`_matching_at`)."""
-        if self.settings.window.in_time == "hold":
-            return self._window_phi
+    def _window_map(self, zg: np.ndarray, fg: np.ndarray, zc: np.ndarray) -> np.ndarray:
+        """Window values fg given at the points of heights zg onto nodes of heights zc
+        (boundary order): on each side linear in z between the given points and linear
+        extrapolation beyond them (a side's nodes move with its top, the free surface);
+        the bottom's nodes do not move."""
+        out = fg.copy()
+        for sl in self._window_sides()[::2]:
+            out[sl] = along_side(zg[sl], fg[sl], zc[sl])
+        return out
+
+    def _window_on(self, bnd: Boundary, t: float, rate: bool = False) -> np.ndarray:
+        """Window phi at time t on the nodes of bnd: held, or linear over an advance (as
+        :meth:`_matching_at`) between the phi in effect at its start and the phi set, each
+        taken from the points it was given at onto the nodes. ``rate``: its time
+        derivative instead (0 while it is held)."""
+        zc = bnd.nodes[bnd.window_nodes, 1]
+        hold = self.settings.window.in_time == "hold"
+        if rate:
+            if hold or not self._in_advance:
+                return np.zeros_like(zc)
+            f0 = self._window_map(self._window_z0, self._window_phi0, zc)
+            f1 = self._window_map(self._window_z, self._window_phi, zc)
+            return (f1 - f0) / self._step[1]
+        if hold:
+            return self._window_map(self._window_z, self._window_phi, zc)
+        f0 = self._window_map(self._window_z0, self._window_phi0, zc)
         if not self._in_advance:
-            return self._window_phi0
+            return f0
         t0, dt = self._step
         r = min(max((t - t0) / dt, 0.0), 1.0)
-        return self._window_phi0 + r * (self._window_phi - self._window_phi0)
+        f1 = self._window_map(self._window_z, self._window_phi, zc)
+        return f0 + r * (f1 - f0)
+
+    def _window_top(self, t: float, x: np.ndarray, z: np.ndarray) -> tuple[float, float]:
+        """phi of the window's top nodes at t with the free surface (x, z): (left, right)."""
+        bnd = self.tank.boundary(t, x, z)
+        phi = self._window_on(bnd, t)
+        return float(phi[-1]), float(phi[0])
 
     def _rates(self, st: Stage, x, z, phi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         u, w = st.vel
@@ -337,6 +387,7 @@ class FNBEMSolver(Solver):
             self._matching_q0 = self._matching_qn.copy()
         if self._window_phi is not None:
             self._window_phi0 = self._window_phi.copy()
+            self._window_z0 = self._window_z.copy()
 
     def _rk4(self, dt: float) -> None:
         t0 = self.time
@@ -364,7 +415,7 @@ class FNBEMSolver(Solver):
         self.tank.snap_ends(t1, x, z)
         if self._window_phi is not None:
             k = self.tank.n_left
-            phi[k - 1], phi[k] = self._window_top(t1)
+            phi[k - 1], phi[k] = self._window_top(t1, x, z)
         self.steps += 1
         s = self.settings
         dx = self._spacings(x, z, dx_only=True)
@@ -514,10 +565,7 @@ class FNBEMSolver(Solver):
             qt[i] = (A @ n + (V - grad) @ dn + (V @ n) * phi_ss - (V @ tau) * dq_ds)
         if self._window_phi is not None:
             # phi_t on the window: the rate of the phi in effect (0 while it is held)
-            rate = np.zeros_like(self._window_phi)
-            if s.window.in_time == "linear" and self._in_advance:
-                rate = (self._window_phi - self._window_phi0) / self._step[1]
-            self._window_data(bnd, pt_d, rate)
+            self._window_data(bnd, pt_d, self._window_on(bnd, st.t, rate=True))
         A, rhs = _kernels.mixed_system(st.G, st.H, bnd.dirichlet, pt_d, qt, bnd.pairs)
         dirichlet_corners(bnd, A, rhs, pt_d)
         x = self.lin.side_solve(A, rhs)
@@ -680,9 +728,12 @@ class FNBEMSolver(Solver):
 
     def set_interface(self, name: str, interface: Interface) -> None:
         """``matching``: u_z at its nodes. ``window``: phi at its nodes (the order of
-        :meth:`get_interface`), held over the next advance or, with ``window.in_time =
-        "linear"``, reached linearly at its end; the two top nodes take the free surface's
-        phi instead."""
+        :meth:`get_interface`) at the interface's points, held over the next advance or,
+        with ``window.in_time = "linear"``, reached linearly at its end. A side's nodes move
+        with its top (the free surface's end node): at every stage the phi given is taken
+        from the given points' heights onto the nodes' (:meth:`_window_map`), so the caller
+        gives phi where it evaluated it, e.g. on the sides up to the end of the step's
+        surface."""
         self._boundary(name)
         if name == "window":
             phi = interface["phi"]
@@ -691,8 +742,10 @@ class FNBEMSolver(Solver):
                 raise ValueError(f"solver '{self.name}': boundary 'window' expects phi at its "
                                  f"{n} nodes, got {phi.shape[0]} values")
             self._window_phi = np.asarray(phi, dtype=float).copy()
+            self._window_z = interface.points[:, 1].copy()
             if self.settings.window.in_time == "hold":
                 self._window_phi0 = self._window_phi.copy()
+                self._window_z0 = self._window_z.copy()
             self._stage = None
             return
         uz = interface["u_z"]
@@ -715,6 +768,8 @@ class FNBEMSolver(Solver):
         if self._window_phi is not None:
             st["window_phi"] = self._window_phi.copy()
             st["window_phi0"] = self._window_phi0.copy()
+            st["window_z"] = self._window_z.copy()
+            st["window_z0"] = self._window_z0.copy()
             st["window_outflow"] = self._outflow
         for k, v in self.refs.items():
             st["ref_" + k] = v
@@ -735,6 +790,8 @@ class FNBEMSolver(Solver):
         if "window_phi" in state:
             self._window_phi = np.array(state["window_phi"], dtype=float)
             self._window_phi0 = np.array(state["window_phi0"], dtype=float)
+            self._window_z = np.array(state["window_z"], dtype=float)
+            self._window_z0 = np.array(state["window_z0"], dtype=float)
             self._outflow = float(state["window_outflow"])
         self.refs = {k[4:]: float(v) for k, v in state.items() if k.startswith("ref_")}
         self._stage = None

@@ -201,12 +201,12 @@ def test_window_phi_in_time(in_time):
     itf = sv.get_interface("window")
     one = itf.replace(fields={"phi": np.full(itf.size, 1e-4)})
     sv.set_interface("window", one)
+    bnd = sv._current().bnd
     sv._step, sv._in_advance = (0.0, 0.1), True
-    mid = sv._window_at(0.05)
+    mid = sv._window_on(bnd, 0.05)
     sv._in_advance = False
     assert np.allclose(mid, 1e-4 if in_time == "hold" else 0.5e-4, rtol=1e-14)
     sv.advance(0.02)
-    assert np.array_equal(sv._window_at(sv.time), one["phi"])
     assert np.array_equal(sv.get_interface("window")["phi"][1:-1], one["phi"][1:-1])
 
 
@@ -257,3 +257,24 @@ def test_regrid_and_smoothing_keep_each_piece_apart():
     assert np.allclose(np.diff(sv.x[:k]), 0.05, rtol=1e-12)
     assert np.allclose(np.diff(sv.x[k:]), 0.05, rtol=1e-12)
     assert sv.x[k - 1] == 0.75 and sv.x[k] == 1.25
+
+
+def test_window_phi_follows_the_points_it_was_given_at():
+    """A side's nodes move with the free surface's end node: phi given at some heights is
+    taken onto the nodes' heights (linear in z, extrapolated above the highest point), so a
+    phi linear in z reaches the nodes exactly wherever they are."""
+    from solvers.fnbem.solver import along_side
+
+    zg = np.array([-0.2, -0.1, 0.0])
+    assert np.allclose(along_side(zg, 3.0 + 2.0 * zg, np.array([-0.15, 0.01, -0.2])),
+                       3.0 + 2.0 * np.array([-0.15, 0.01, -0.2]), rtol=0, atol=1e-15)
+    sv = started(mode=2)
+    itf = sv.get_interface("window")
+    lifted = itf.points.copy()
+    n = sv.settings.window.sides + 1
+    lifted[:n, 1] = np.linspace(lifted[0, 1] + 0.004, -0.2, n)  # the right side, 4 mm higher
+    sv.set_interface("window", itf.replace(points=lifted,
+                                           fields={"phi": 1e-3 * (1.0 + lifted[:, 1])}))
+    got = sv.get_interface("window")
+    assert not np.allclose(got.points[1:n - 1, 1], lifted[1:n - 1, 1])
+    assert np.allclose(got["phi"], 1e-3 * (1.0 + got.points[:, 1]), rtol=0, atol=1e-17)
