@@ -1,7 +1,9 @@
 """fnbem with a window cut out of the fluid, its phi set every step from the exact linear
 standing wave: the free surface outside the window follows the exact wave and the tank
 without a window, u_n on the window converges to the exact normal velocity, and the volume
-balance (the flux through the window included) closes at second order.
+balance (the flux through the window included) closes at second order. A steeper standing
+wave, the window's phi from the fully nonlinear tank without a window: the two free
+surfaces agree (the end nodes' kinematic condition and the phi taken onto moving side nodes).
 
 Tank L = 2 m, h = 0.5 m, sloshing mode 1, window [0.75, 1.25] x [-0.2 m, surface] in the
 middle (where mode 1 carries its largest horizontal velocity through the window's sides).
@@ -12,10 +14,11 @@ solvers/fnbem/README.md (Window) for 30, 60 and 120 free-surface elements.
 import math
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from cosim.config import build_settings
 from cosim.waves import sloshing_frequency
-from solvers.fnbem import FNBEMSolver, Settings
+from solvers.fnbem import FNBEMSolver, Settings, _bem
 from solvers.fnbem.validate import convergence_order
 
 L, H, D, X0, X1 = 2.0, 0.5, 0.2, 0.75, 1.25
@@ -140,6 +143,41 @@ def test_volume_balance_through_the_window_converges_at_second_order():
     assert convergence_order(np.array([1.0, 0.5, 0.25]), bal) > 1.8, res
 
 
+def nonlinear(nf: int, a: float = 0.02, mode: int = 2, periods: float = 2.0,
+              steps_per_period: int = 80) -> float:
+    """Max over the run of |eta_window - eta_full| / a, the window's phi taken every step
+    from the tank without a window: Green's representation phi = G q - H phi of its
+    boundary at the window's points (the sides' top points on its free surface, where phi
+    is its surface potential), at the end of the step."""
+    w = sloshing_frequency(mode, L, H)
+    dt = 2 * math.pi / w / steps_per_period
+    win, full = tank(nf, True, mode, a), tank(nf, False, mode, a)
+    worst = 0.0
+    for _ in range(round(periods * steps_per_period)):
+        full.advance(dt)
+        st = full._current()
+        z_s, phi_s = CubicSpline(full.x, full.z), CubicSpline(full.x, full.phi)
+        itf = win.get_interface("window")
+        pts = itf.points.copy()
+        top = [0, len(pts) - 1]
+        pts[top, 1] = z_s(pts[top, 0])
+        Gr, Hr, *_ = _bem.field_rows(pts, st.bnd.nodes, st.bnd.elements)
+        phi = Gr @ st.q - Hr @ st.phi
+        phi[top] = phi_s(pts[top, 0])
+        win.set_interface("window", itf.replace(points=pts, fields={"phi": phi}))
+        win.advance(dt)
+        worst = max(worst, np.max(np.abs(win.z - z_s(win.x))))
+    return worst / a
+
+
+def test_window_driven_by_the_fully_nonlinear_tank_follows_it():
+    """Mode 2, a = 2 cm (ka = 0.063; its crest in the window), 60 elements, T/80, 2 periods:
+    measured 1.9e-3 a (3.5e-3 a at 30 elements). The end nodes' -u eta_x term and the
+    mapping of phi onto the moving side nodes are nonlinear corrections: without the first
+    the two runs differ by 1.7e-2 a, without the second by 1.4 a. Bound 5e-3 a."""
+    assert nonlinear(60) < 5e-3
+
+
 if __name__ == "__main__":
     for n in (30, 60, 120):
-        print(n, run(n), volume_balance(n), flush=True)
+        print(n, run(n), volume_balance(n), nonlinear(n), flush=True)
