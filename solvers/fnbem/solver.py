@@ -418,8 +418,8 @@ class FNBEMSolver(Solver):
             phi[k - 1], phi[k] = self._window_top(t1, x, z)
         self.steps += 1
         s = self.settings
-        dx = self._spacings(x, z, dx_only=True)
-        ratio = np.max(dx) / np.min(dx)
+        # largest over smallest spacing, within each piece beside a window
+        ratio = max(np.max(np.diff(x[p])) / np.min(np.diff(x[p])) for p in self.tank.pieces())
         if (s.regrid_interval and self.steps % s.regrid_interval == 0) or (
                 s.regrid_ratio and ratio > s.regrid_ratio):
             x, z, phi = self._regrid(x, z, phi)
