@@ -2,8 +2,9 @@
 standing wave: the free surface outside the window follows the exact wave and the tank
 without a window, u_n on the window converges to the exact normal velocity, and the volume
 balance (the flux through the window included) closes at second order. A steeper standing
-wave, the window's phi from the fully nonlinear tank without a window: the two free
-surfaces agree (the end nodes' kinematic condition and the phi taken onto moving side nodes).
+wave and piston waves, the window's phi from the fully nonlinear tank without a window: the
+free surfaces agree (the end nodes' kinematic condition and the phi taken onto moving side
+nodes).
 
 Tank L = 2 m, h = 0.5 m, sloshing mode 1, window [0.75, 1.25] x [-0.2 m, surface] in the
 middle (where mode 1 carries its largest horizontal velocity through the window's sides).
@@ -143,31 +144,70 @@ def test_volume_balance_through_the_window_converges_at_second_order():
     assert convergence_order(np.array([1.0, 0.5, 0.25]), bal) > 1.8, res
 
 
+def drive_from(win: FNBEMSolver, full: FNBEMSolver) -> None:
+    """Set the window's phi from the tank without a window at its time: Green's
+    representation phi = G q - H phi of its boundary at the window's points, the sides' top
+    points on its free surface (where phi is its surface potential)."""
+    st = full._current()
+    z_s, phi_s = CubicSpline(full.x, full.z), CubicSpline(full.x, full.phi)
+    itf = win.get_interface("window")
+    pts = itf.points.copy()
+    top = [0, len(pts) - 1]
+    pts[top, 1] = z_s(pts[top, 0])
+    Gr, Hr, *_ = _bem.field_rows(pts, st.bnd.nodes, st.bnd.elements)
+    phi = Gr @ st.q - Hr @ st.phi
+    phi[top] = phi_s(pts[top, 0])
+    win.set_interface("window", itf.replace(points=pts, fields={"phi": phi}))
+
+
 def nonlinear(nf: int, a: float = 0.02, mode: int = 2, periods: float = 2.0,
               steps_per_period: int = 80) -> float:
     """Max over the run of |eta_window - eta_full| / a, the window's phi taken every step
-    from the tank without a window: Green's representation phi = G q - H phi of its
-    boundary at the window's points (the sides' top points on its free surface, where phi
-    is its surface potential), at the end of the step."""
+    from the tank without a window at the end of the step."""
     w = sloshing_frequency(mode, L, H)
     dt = 2 * math.pi / w / steps_per_period
     win, full = tank(nf, True, mode, a), tank(nf, False, mode, a)
     worst = 0.0
     for _ in range(round(periods * steps_per_period)):
         full.advance(dt)
-        st = full._current()
-        z_s, phi_s = CubicSpline(full.x, full.z), CubicSpline(full.x, full.phi)
-        itf = win.get_interface("window")
-        pts = itf.points.copy()
-        top = [0, len(pts) - 1]
-        pts[top, 1] = z_s(pts[top, 0])
-        Gr, Hr, *_ = _bem.field_rows(pts, st.bnd.nodes, st.bnd.elements)
-        phi = Gr @ st.q - Hr @ st.phi
-        phi[top] = phi_s(pts[top, 0])
-        win.set_interface("window", itf.replace(points=pts, fields={"phi": phi}))
+        drive_from(win, full)
         win.advance(dt)
-        worst = max(worst, np.max(np.abs(win.z - z_s(win.x))))
+        worst = max(worst, np.max(np.abs(win.z - CubicSpline(full.x, full.z)(win.x))))
     return worst / a
+
+
+PISTON_GAUGES = (1.0, 1.8, 2.7, 3.5, 4.2)
+
+
+def piston(nf: int, periods: float = 6.0, steps_per_period: int = 40) -> float:
+    """Waves from a piston (T = 1 s, 1 cm stroke, kh = 2.1, H ~ 3.8 cm) in a 6 m tank with a
+    beach from 4.5 m, through a window [2.0, 2.5] x [-0.2 m, surface], its phi from the same
+    tank without a window: the largest difference of eta at the gauges over the run, over the
+    largest |eta| there. nf elements on the tank without a window."""
+    def make(window: bool) -> FNBEMSolver:
+        tab = {"length": 6.0, "depth": H,
+               "mesh": {"free_surface": round(nf * 5.5 / 6.0) if window else nf,
+                        "bottom": nf // 2, "walls": 8},
+               "wavemaker": {"kind": "piston", "amplitude": 0.01, "period": 1.0},
+               "beach": {"x_start": 4.5, "x_end": 6.0}, "output": {"wavemaker_force": False}}
+        if window:
+            tab["window"] = {"x0": 2.0, "x1": 2.5, "depth": D, "sides": nf // 16,
+                             "bottom": nf // 10, "in_time": "linear"}
+        sv = FNBEMSolver(build_settings(Settings, tab))
+        sv.initialize(0.0)
+        return sv
+
+    win, full = make(True), make(False)
+    dt = 1.0 / steps_per_period
+    diff = top = 0.0
+    for _ in range(round(periods * steps_per_period)):
+        full.advance(dt)
+        drive_from(win, full)
+        win.advance(dt)
+        ef = CubicSpline(full.x, full.z)(PISTON_GAUGES)
+        diff = max(diff, np.max(np.abs(np.interp(PISTON_GAUGES, win.x, win.z) - ef)))
+        top = max(top, np.max(np.abs(ef)))
+    return diff / top
 
 
 def test_window_driven_by_the_fully_nonlinear_tank_follows_it():
@@ -178,6 +218,18 @@ def test_window_driven_by_the_fully_nonlinear_tank_follows_it():
     assert nonlinear(60) < 5e-3
 
 
+def test_progressive_wave_from_a_piston_through_the_window():
+    """6 periods at T/40: the gauges at 1.0, 1.8 (before the window), 2.7, 3.5, 4.2 m (after
+    it) differ from the tank without a window by 1.8e-2 / 4.6e-3 of the largest |eta| at
+    80 / 160 elements (order 1.9); without phi taken onto the moving side nodes the run
+    stops at t = 5 s (slope > 2 beside the window). Bounds: 1e-2 at 160, order > 1.6."""
+    errs = np.array([piston(80), piston(160)])
+    assert errs[1] < 1e-2, errs
+    assert convergence_order(np.array([1.0, 0.5]), errs) > 1.6, errs
+
+
 if __name__ == "__main__":
     for n in (30, 60, 120):
         print(n, run(n), volume_balance(n), nonlinear(n), flush=True)
+    for n in (80, 160):
+        print(n, "piston", piston(n), flush=True)
