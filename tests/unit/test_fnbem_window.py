@@ -278,3 +278,16 @@ def test_window_phi_follows_the_points_it_was_given_at():
     got = sv.get_interface("window")
     assert not np.allclose(got.points[1:n - 1, 1], lifted[1:n - 1, 1])
     assert np.allclose(got["phi"], 1e-3 * (1.0 + got.points[:, 1]), rtol=0, atol=1e-17)
+
+
+def test_smoothing_leaves_the_ends_of_each_piece_alone():
+    """Five-point smoothing on each piece: the two nodes at the window's side of each piece
+    keep their values (smoothing across the window would mix the two pieces)."""
+    sv = started(smoothing_interval=1)
+    k = sv.tank.n_left
+    saw = (-1.0) ** np.arange(sv.x.size)
+    from solvers.fnbem.solver import lhc_smooth
+
+    out = sv._piecewise(lhc_smooth, saw)
+    assert np.array_equal(out[k - 2:k + 2], saw[k - 2:k + 2])
+    assert np.abs(out[2:k - 2]).max() < 0.5 and np.abs(out[k + 2:-2]).max() < 0.5
