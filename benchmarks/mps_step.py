@@ -19,6 +19,7 @@ the full neighbour list) for comparison.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import time
 
@@ -55,6 +56,8 @@ def main() -> None:
     ap.add_argument("--amg-blocks", type=int, default=None,
                     help="override Settings.amg_blocks (Gauss-Seidel blocks of the solve)")
     ap.add_argument("--reference", action="store_true", help="the reference path")
+    ap.add_argument("--set", default="{}", help="other solver settings as JSON, e.g. "
+                    "'{\"re_n\": 3.1, \"re_lap\": 4.0}'")
     a = ap.parse_args()
     if a.threads:
         numba.set_num_threads(a.threads)
@@ -62,6 +65,7 @@ def main() -> None:
            "tank": {"length": 5.0, "depth": 0.155, "wall_height": 0.05}}
     if a.amg_blocks:
         tab["amg_blocks"] = a.amg_blocks
+    tab.update(json.loads(a.set))
     s = build_settings(Settings, tab)
     m = MPSSolver(s, reference=a.reference)
     m.initialize(0.0)

@@ -29,6 +29,15 @@ def test_plugin_contract():
         build_settings(Settings, {"tank": {"length": 1.0, "water_x1": 2.0}})
 
 
+def test_gamma_mixed_beside_density_time_is_refused():
+    # density_time > 0 sets the density term's weight: a gamma_mixed beside it would be ignored
+    with pytest.raises(cosim.SettingsError, match="density_time = 0") as e:
+        build_settings(Settings, {"density_time": 0.4, "gamma_mixed": 0.01})
+    assert e.value.key == "gamma_mixed"
+    build_settings(Settings, {"density_time": 0.0, "gamma_mixed": 0.01})
+    build_settings(Settings, {"density_time": 0.4})
+
+
 # scheme choices that are constants of the solver, not settings (solvers/mps/solver.py)
 NOT_SETTINGS = ("gradient", "correction_min", "correction_on", "repulsion", "surface_gradient",
                 "laplacian", "source", "beta", "asymmetry", "gamma", "density_kick",
