@@ -34,3 +34,18 @@ def test_plot_writes_a_png_and_a_missing_file_exits_with_2(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "cosim_validation.buchner_plot",
                           str(tmp_path / "none.npz")], capture_output=True, text=True)
     assert bad.returncode == 2 and "none.npz: no such file" in bad.stderr
+
+
+def test_large_dam_break_script_runs_a_coarse_column(capsys, monkeypatch):
+    # cosim_validation/dam_break_large.py at 10 particles across for 0.2 s: the column has
+    # started to fall (gravity alone gives g t = 2 m/s at 0.2 s) and the run ends normally
+    import sys
+
+    from cosim_validation import dam_break_large
+
+    monkeypatch.setattr(sys, "argv", ["dam_break_large", "--across", "10", "--t-end", "0.2"])
+    dam_break_large.main()
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert "reached t = 0.2 s" in last
+    speed = float(last.split("largest speed ")[1].split(" m/s")[0])
+    assert 1.0 < speed < 8.0
