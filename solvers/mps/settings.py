@@ -137,10 +137,12 @@ class Settings:
     re_n: float = param(2.1, doc="radius for number density and gradient, in dp", gt=1, le=4)
     re_lap: float = param(3.1, doc="radius for the Laplacian, in dp", gt=1, le=4.5)
     density_time: float = param(
-        0.0, doc="lownoise: if > 0, the density term's weight is (dt/tau)^2, capped at 1, "
-        "with tau = density_time sqrt(dp/g), instead of gamma_mixed", ge=0)
+        0.0, doc="lownoise: if > 0, the density term's weight is (dt/tau)^2, tau = "
+        "density_time sqrt(dp/g), or gamma_mixed (dt max|u| / courant dp)^2 if larger (fast "
+        "flow), capped at 1", ge=0)
     gamma_mixed: float = param(0.05, doc="lownoise: weight of the density term of the mixed "
-                               "source (with density_time = 0)", ge=0, le=1)
+                               "source (with density_time > 0: its weight at the Courant "
+                               "limit)", ge=0, le=1)
     sound_speed: float = param(
         0.0, doc="artificial sound speed c_s of a weakly compressible PPE (Ikeda et al. 2001; "
         "0: off): an impact's pressure rises at the acoustic rate, to about rho c_s du",
@@ -211,9 +213,6 @@ class Settings:
             raise SettingsError("tank shorter than 4 particle spacings", key="tank.length")
         if self.re_lap < self.re_n:
             raise SettingsError("re_lap must be >= re_n", key="re_lap")
-        if self.density_time > 0 and self.gamma_mixed != 0.05:
-            raise SettingsError("applies only with density_time = 0 (density_time > 0 sets the "
-                                "density term's weight)", key="gamma_mixed")
         w = self.wavemaker
         if w.kind == "plunger" and w.plunger_width >= t.length:
             raise SettingsError("the plunger box is wider than the tank",

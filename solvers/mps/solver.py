@@ -57,6 +57,24 @@ AMG_REUSE = 100            # solves per AMG hierarchy (rebuilt earlier when CG i
 AMG_STRENGTH = 0.05        # strength-of-connection threshold of the AMG aggregation
 
 
+def density_weight(s: Settings, dt: float, umax: float) -> float:
+    """Weight gamma of the mixed source's density term for a sub-step ``dt`` (s) with the
+    fastest fluid particle at ``umax`` (m/s).
+
+    The term is a spring of frequency sqrt(gamma)/dt. ``density_time = 0``: gamma =
+    gamma_mixed, so the spring stiffens as the sub-step shrinks. ``density_time > 0``: the
+    larger of ``(dt/tau)^2``, tau = density_time sqrt(dp/g) (a frequency 1/tau whatever the
+    sub-step: still water and waves) and ``gamma_mixed (dt/dt_c)^2``, dt_c = courant dp/umax
+    (gamma_mixed at the Courant limit: the frequency follows the flow's umax/dp in an
+    impact); at most 1.
+    """
+    if s.density_time <= 0:
+        return s.gamma_mixed
+    q = dt / (s.density_time * math.sqrt(s.dp / s.g))
+    c = dt * umax / (s.courant * s.dp)
+    return min(1.0, max(q * q, s.gamma_mixed * c * c))
+
+
 class MPSSolver(Solver):
     """2D Moving Particle Semi-implicit solver (Koshizuka & Oka 1996) with a low-noise option.
 
@@ -581,11 +599,9 @@ class MPSSolver(Solver):
         # 1.6 rho c_s U at dt = 2e-4 s instead of rho c_s U, more the shorter the sub-step).
         # Measuring it from the equation-of-state density of p^n instead (rho rel - p^n/c_s^2)
         # made the still-water column oscillate acoustically (hydrostatic RMS error 27 %).
-        gam = s.gamma_mixed if self.lownoise else GAMMA_PLAIN
-        if self.lownoise and s.density_time > 0:   # a time scale fixed in sqrt(dp/g)
-            # the density term is a spring of frequency sqrt(gamma)/dt: keep it at 1/tau
-            q = dt / (s.density_time * math.sqrt(s.dp / s.g))
-            gam = min(1.0, q * q)
+        gam = GAMMA_PLAIN
+        if self.lownoise:
+            gam = density_weight(s, dt, self._max_fluid_speed())
         if s.sound_speed > 0:
             lap_diag = dt * dt * self.lap_coef * self.n0_lap
             drel = s.rho * rel

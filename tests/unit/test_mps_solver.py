@@ -29,13 +29,21 @@ def test_plugin_contract():
         build_settings(Settings, {"tank": {"length": 1.0, "water_x1": 2.0}})
 
 
-def test_gamma_mixed_beside_density_time_is_refused():
-    # density_time > 0 sets the density term's weight: a gamma_mixed beside it would be ignored
-    with pytest.raises(cosim.SettingsError, match="density_time = 0") as e:
-        build_settings(Settings, {"density_time": 0.4, "gamma_mixed": 0.01})
-    assert e.value.key == "gamma_mixed"
-    build_settings(Settings, {"density_time": 0.0, "gamma_mixed": 0.01})
-    build_settings(Settings, {"density_time": 0.4})
+def test_density_weight_slow_in_still_water_and_gamma_mixed_at_the_courant_limit():
+    from solvers.mps.solver import density_weight
+
+    s = build_settings(Settings, {"dp": 0.01, "density_time": 0.4})
+    tau = 0.4 * np.sqrt(0.01 / 9.81)
+    # still water: (dt/tau)^2 whatever gamma_mixed, the same frequency 1/tau at every dt
+    for dt in (1e-3, 2.5e-4):
+        assert density_weight(s, dt, 0.005) == pytest.approx((dt / tau) ** 2, rel=1e-12)
+    # fast flow at the Courant limit: gamma_mixed, as without density_time
+    for u in (3.0, 10.0):
+        dt_c = s.courant * s.dp / u
+        assert density_weight(s, dt_c, u) == pytest.approx(s.gamma_mixed, rel=1e-12)
+    assert density_weight(s, 0.1, 0.0) == 1.0   # capped
+    plain = build_settings(Settings, {"dp": 0.01, "gamma_mixed": 0.01})
+    assert density_weight(plain, 1e-3, 5.0) == density_weight(plain, 1e-4, 0.0) == 0.01
 
 
 # scheme choices that are constants of the solver, not settings (solvers/mps/solver.py)
