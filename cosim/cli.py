@@ -163,7 +163,7 @@ def _run(args: argparse.Namespace) -> int:
     from .case import load_case
     from .checks import preflight
     from .coupling import LOCAL
-    from .errors import CosimError, RankLost, SettingsError, SolverDiverged, Stopped
+    from .errors import CosimError, PeerDiverged, RankLost, SettingsError, SolverDiverged, Stopped
     from .run import Runner
 
     transport = LOCAL
@@ -212,14 +212,19 @@ def _run(args: argparse.Namespace) -> int:
         return _fail(transport, ranks, str(exc), EXIT_USAGE,
                      quiet=not loaded and transport.rank != 0, report_first=not loaded)
     except SolverDiverged as exc:
+        # the other ranks undid the step with this one and wait for its message
         return _fail(transport, ranks, f"the run stopped: {exc}. The last good state is in the "
-                     "run file and in its .lastgood.ckpt.h5 checkpoint.", EXIT_FAILED)
+                     "run file and in its .lastgood.ckpt.h5 checkpoint.", EXIT_FAILED,
+                     linger=False)
     except Stopped as exc:   # asked for: not an error
         print(f"cosim: {exc}", file=sys.stderr)
         return 128 + exc.signum
     except RankLost as exc:   # PeerDiverged too: the rank that failed has said why
+        # a rank that failed printed its message before telling us and waits for us to write
+        # the run file's status and leave; one that diverged prints it after
         return _fail(transport, ranks, f"the run stopped: {exc}", EXIT_FAILED, report=False,
-                     quiet=exc.reported)
+                     quiet=exc.reported,
+                     printed=exc.reported and not isinstance(exc, PeerDiverged))
     except CosimError as exc:
         return _fail(transport, ranks, f"the run stopped: {exc}", EXIT_FAILED)
     except Exception as exc:
@@ -243,11 +248,15 @@ def _overrides(args: argparse.Namespace) -> dict:
 
 
 def _fail(transport, ranks: int, message: str, code: int, report: bool = True,
-          quiet: bool = False, report_first: bool = False) -> int:
-    """Print ``message`` and exit with ``code``; under MPI, tell the other ranks first
-    (``report``) and leave at once. ``quiet``: another rank prints the cause, so the run ends
-    with one message (a rank that did not fail hears it as not printed and prints it);
-    ``report_first``: tell the others before waiting for them to end."""
+          quiet: bool = False, report_first: bool = False, printed: bool = False,
+          linger: bool = True) -> int:
+    """Print ``message`` and exit with ``code``; under MPI, tell the other ranks (``report``)
+    and, with ``linger``, leave once they have ended (at most a few seconds): a rank that
+    leaves first makes the launcher kill the others, maybe before the writer has set the run
+    file's status. ``quiet``: another rank prints the cause, so the run ends with one message
+    (a rank that did not fail hears it as not printed and prints it); ``printed``: it has
+    printed it already, so this rank leaves at once; ``report_first``: tell the others
+    before printing."""
     if ranks > 1:
         who = transport.describe(transport.rank)
         if report and report_first:
@@ -255,10 +264,12 @@ def _fail(transport, ranks: int, message: str, code: int, report: bool = True,
             report = False
         if not quiet:
             print(f"cosim: error on {who}: {message}", file=sys.stderr, flush=True)
-        else:   # the rank that failed prints the message: leave after it
+        elif not printed:   # the rank that failed prints the message: leave after it
             transport.wait_for_peers()
         if report:
             transport.report_failure(message, printed=not quiet)
+            if linger:
+                transport.wait_for_peers()
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)  # skip MPI_Finalize: a peer that is gone would make it hang

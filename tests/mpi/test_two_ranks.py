@@ -52,6 +52,10 @@ def test_exception_on_one_rank_ends_both_with_its_message(write_case, tmp_path, 
     assert "injected crash" in r.stderr
     # one message: the other rank ends without repeating it
     assert r.stderr.count("cosim: error") == 1, r.stderr
+    # the failing rank waits for the writer to set the status before it leaves (leaving at
+    # once made the launcher kill the writer's rank first under load: status 'killed')
+    status = read_status(tmp_path / "x.h5")
+    assert not status.startswith("killed") and "injected crash" in status, status
 
 
 @pytest.mark.parametrize("bad", ["missing file", "bad setting"])
