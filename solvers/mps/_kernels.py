@@ -1278,9 +1278,10 @@ def corrected_gradient(pos, p, kind, indptr, indices, re, coef, maxkind, eig_min
 def row_head(pts, pos, p, vel, kind, rows, cols, radius, rho, g, slope, q_fallback):
     """Head and kinetic head at the matching particles: the kernel-weighted means
 
-        q_i = sum_j w_ij (p_j/rho + g z_j - slope_i (z_j - z_i)) / sum_j w_ij,
+        q_i = sum_j w_ij (p_j/rho + g z_j - s_i . (r_j - r_i)) / sum_j w_ij,
         ke_i = sum_j w_ij |u_j|^2 / 2 / sum_j w_ij,     w_ij = radius / r_ij - 1,
 
+    s_i = slope[i] = (dq/dx, dq/dz) the head's known gradient at point i (n, 2),
     over the fluid particles j within ``radius`` of point i, taken from the candidate pairs
     (rows[k], cols[k]) (a superset, e.g. the Verlet list). Where no fluid particle is near,
     q_i = q_fallback[i] and ke_i = 0. Twin: ``matching.fluid_head`` (numpy).
@@ -1300,7 +1301,7 @@ def row_head(pts, pos, p, vel, kind, rows, cols, radius, rho, g, slope, q_fallba
         if r <= 0.0 or r >= radius:
             continue
         w = radius / max(r, 1e-12 * radius) - 1.0
-        num_q[i] += w * ((p[j] / rho + g * pos[j, 1]) - slope[i] * dz)
+        num_q[i] += w * (((p[j] / rho + g * pos[j, 1]) - slope[i, 1] * dz) - slope[i, 0] * dx)
         num_k[i] += w * (0.5 * (vel[j, 0] * vel[j, 0] + vel[j, 1] * vel[j, 1]))
         den[i] += w
     q = q_fallback.copy()

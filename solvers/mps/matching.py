@@ -97,9 +97,9 @@ def fluid_head(points: np.ndarray, fluid_pos: np.ndarray, fluid_p: np.ndarray, r
     fallback : (n,) value of q where no fluid particle lies within the radius.
     fit : evaluate the weighted least-squares plane q = a + b dx + c dz at the point (``a``)
         instead of the weighted mean (where the 3x3 normal equations are well conditioned).
-    slope : (n,) a known vertical gradient dq/dz at each point: the mean is then of
-        ``q_j - slope_i (z_j - z_i)`` (the head carried down to the point along it); not with
-        ``fit``.
+    slope : (n,) a known vertical gradient dq/dz at each point, or (n, 2) a known gradient
+        (dq/dx, dq/dz): the mean is then of ``q_j - slope_i . (r_j - r_i)`` (the head carried
+        to the point along it); not with ``fit``.
     pairs : (point index, fluid index) candidate pairs, a superset of those within ``radius``
         (e.g. from the solver's Verlet list) instead of a k-d tree search.
     """
@@ -119,7 +119,11 @@ def fluid_head(points: np.ndarray, fluid_pos: np.ndarray, fluid_p: np.ndarray, r
     w = radius / r - 1.0
     qj = q[dist.col]
     if slope is not None and not fit:
-        qj = qj - slope[dist.row] * (fluid_pos[dist.col, 1] - points[dist.row, 1])
+        slope = np.asarray(slope)
+        sz = slope[:, 1] if slope.ndim == 2 else slope
+        qj = qj - sz[dist.row] * (fluid_pos[dist.col, 1] - points[dist.row, 1])
+        if slope.ndim == 2:
+            qj = qj - slope[dist.row, 0] * (fluid_pos[dist.col, 0] - points[dist.row, 0])
     num = np.bincount(dist.row, weights=w * qj, minlength=n)
     den = np.bincount(dist.row, weights=w, minlength=n)
     out = np.array(fallback, dtype=float)

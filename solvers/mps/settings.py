@@ -36,6 +36,10 @@ class TankSettings:
         "wall", doc="'wall': fixed bottom; 'matching': a row of particles on z = -depth moving "
         "vertically with the velocity given by set_interface('matching', ...) (the hybrid's "
         "upper region; the end walls move vertically with it)")
+    sides: Literal["wall", "matching"] = param(
+        "wall", doc="'matching' (with bottom = 'matching'): the end walls are matching "
+        "columns on x = 0 and x = length too, moving with the u_x, u_z given there (a particle "
+        "patch; solvers/mps/README.md)")
 
 
 @settings_class
@@ -232,4 +236,24 @@ class Settings:
             raise SettingsError("a standing wave needs the water over the whole tank on a "
                                 "fixed bottom (tank.water_x0 = 0, water_x1 < 0, bottom = "
                                 "'wall')", key="initial.kind")
+        if t.sides == "matching":
+            self._check_patch(x1)
         B.check_in_tank(self)   # BODY
+
+    def _check_patch(self, x1: float) -> None:
+        """tank.sides = 'matching': the patch is water between its matching sides and bottom,
+        nothing that needs a fixed end wall or moves the tank."""
+        t = self.tank
+        if t.bottom != "matching":
+            raise SettingsError("matching sides need bottom = 'matching' (the patch's "
+                                "polyline runs down a side, along the bottom, up the other)",
+                                key="tank.sides")
+        if t.water_x0 > 0 or x1 < t.length - 1e-12:
+            raise SettingsError("with matching sides the water fills the tank from side to "
+                                "side (water_x0 = 0, water_x1 < 0)", key="tank.water_x0")
+        if self.wavemaker.kind != "none":
+            raise SettingsError("a wavemaker needs a fixed end wall; with matching sides the "
+                                "waves come in through the sides", key="wavemaker.kind")
+        if self.sway.amplitude > 0 or self.sway.signal.file:
+            raise SettingsError("a patch with matching sides moves with the velocity given "
+                                "on them, not by a sway", key="sway.amplitude")

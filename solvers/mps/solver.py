@@ -63,7 +63,9 @@ class MPSSolver(Solver):
     Boundaries: ``"matching"`` (only when ``tank.bottom = "matching"``) provides ``p``, ``z``,
     ``x`` and ``ke`` (the kinetic head |u|^2/2 of the fluid near each, m^2/s^2) at the matching
     row's particles in order of x and accepts ``u_x``, ``u_z`` there
-    (only u_z moves the row: it moves vertically).
+    (only u_z moves the row: it moves vertically). With ``tank.sides = "matching"`` the
+    boundary is the patch's polyline (right side down, bottom from right to left, left side
+    up; :func:`geometry.patch_index`), every point of it moving with both u_x and u_z.
     """
 
     Settings = Settings
@@ -124,7 +126,11 @@ class MPSSolver(Solver):
         domain = Extent("the particle layer", (0.0, length), (-depth, top),
                         {**edges, "z1": ("tank.wall_height", t.wall_height)})
         bounds = {}
-        if t.bottom == "matching":
+        if t.sides == "matching":   # a polyline: no points in order of x
+            bounds["matching"] = Extent(
+                "the matching sides and bottom", (0.0, length), (-depth, top),
+                {**edges, "z1": ("tank.wall_height", t.wall_height)})
+        elif t.bottom == "matching":
             nx = int(round(length / s.dp))
             bounds["matching"] = Extent(
                 "the matching row", (0.0, length), (-depth, -depth),
@@ -167,7 +173,7 @@ class MPSSolver(Solver):
         x1 = t.length if t.water_x1 < 0 else t.water_x1
         _, n = tank_counts(dp, t.length, -t.depth, t.water_level + t.wall_height,
                            (t.water_x0, x1), t.water_level, layers=4, bottom=t.bottom,
-                           boxes=cls._plunger_box(s))
+                           boxes=cls._plunger_box(s), sides=t.sides)
         if s.body.enabled:   # its wall and dummy layers, less the fluid it displaces
             v = B.placed_vertices(s.body)
             area = abs(P.signed_area(v))
@@ -190,7 +196,8 @@ class MPSSolver(Solver):
                       t.water_level + t.wall_height),)
         left = GROUP_WAVEMAKER if s.wavemaker.kind in ("piston", "flap") else GROUP_FIXED
         lat = tank(dp, t.length, -t.depth, t.water_level + t.wall_height, (t.water_x0, x1),
-                   t.water_level, layers=4, bottom=t.bottom, boxes=boxes, left_group=left)
+                   t.water_level, layers=4, bottom=t.bottom, boxes=boxes, left_group=left,
+                   sides=t.sides)
         self.body = None        # BODY: the rigid body, its particles added to the lattice
         if s.body.enabled:
             self.body = B.RigidBody(s.body, s.rho, s.g, dp, t.water_level)
@@ -228,9 +235,12 @@ class MPSSolver(Solver):
         self.length = t.length
         # matching row: particles, their columns in order of x
         self.match_idx = np.zeros(0, dtype=np.int64)
+        self.patch = t.sides == "matching"
         if t.bottom == "matching":
             row = np.nonzero((self.group == GROUP_MATCHING) & (self.kind == K.WALL))[0]
-            self.match_idx = row[np.argsort(self.pos[row, 0])]
+            # the row in order of x; a patch's polyline in its own order (column)
+            order = self.column[row] if self.patch else self.pos[row, 0]
+            self.match_idx = row[np.argsort(order)]
             self.match_uz = np.zeros(self.match_idx.size)
             self.match_ux = np.zeros(self.match_idx.size)
             # column offsets: every particle of the matching group follows its column's row
@@ -248,6 +258,14 @@ class MPSSolver(Solver):
             self.match_uz_last = np.zeros(self.match_idx.size)
             self.match_uz_step = None
             self.match_mean = None
+            if self.patch:   # the horizontal twins of the above (a patch's sides move in x)
+                self.match_dx = np.zeros(self.match_idx.size)
+                self.match_ux_prev = np.zeros(self.match_idx.size)
+                self.match_ax = np.zeros(self.match_idx.size)
+                self.match_ux_last = np.zeros(self.match_idx.size)
+                self.match_ux_step = None
+                # points above the still water at the start report no head (get_interface)
+                self.match_dry = self.pos[self.match_idx, 1] > t.water_level
         # domain box for the "left the domain" check and the cell grid
         margin = 6 * dp
         ztop = t.water_level + t.wall_height
@@ -361,9 +379,19 @@ class MPSSolver(Solver):
 
     def _move_matching(self, dt: float) -> None:
         """Matching row: move each column (row particle and its dummies) vertically by
-        dt u_z; the end walls follow the end columns."""
+        dt u_z; the end walls follow the end columns. A patch (matching sides): every
+        matching particle, and the dummies that follow it, by dt (u_x, u_z), the velocity
+        given at its rest position; its position is the rest position plus the time integral
+        of that velocity (no Lagrangian drift)."""
         if self.match_idx.size == 0:
             return
+        if self.patch:
+            ux = self.match_ux if self.match_ux_step is None else self.match_ux_step
+            self.match_dx += dt * ux
+            self.match_ax = (ux - self.match_ux_prev) / dt
+            self.match_ux_prev = ux.copy()
+            mem = self.match_members
+            self.pos[mem, 0] = self.ref[mem, 0] + self.match_dx[self.match_member_col]
         uz = self.match_uz if self.match_uz_step is None else self.match_uz_step
         self.match_dz += dt * uz
         # the row's vertical acceleration over this sub-step (with row_velocity = 'hold' the
@@ -372,7 +400,7 @@ class MPSSolver(Solver):
         self.match_uz_prev = uz.copy()
         mem = self.match_members
         self.pos[mem, 1] = self.ref[mem, 1] + self.match_dz[self.match_member_col]
-        self.vel[mem, 0] = 0.0
+        self.vel[mem, 0] = ux[self.match_member_col] if self.patch else 0.0
         self.vel[mem, 1] = uz[self.match_member_col]
         for grp, k in ((GROUP_LEFT_END, 0), (GROUP_RIGHT_END, -1)):
             e = np.nonzero(self.group == grp)[0]
@@ -465,8 +493,10 @@ class MPSSolver(Solver):
         if matching:   # the row's velocity over this coupling step (matching.row_velocity)
             mode = self.settings.matching.row_velocity
             u_new, u_old, t0 = self.match_uz.copy(), self.match_uz_last.copy(), self.time
-            base, slope = {"hold": (u_new, 0.0 * u_new), "ramp": (u_old, u_new - u_old),
-                           "extrapolate": (u_new, u_new - u_old)}[mode]
+            base, slope = self._in_step(mode, u_new, u_old)
+            if self.patch:
+                ux_new = self.match_ux.copy()
+                base_x, slope_x = self._in_step(mode, ux_new, self.match_ux_last.copy())
         try:
             tol = 1e-12 * max(1.0, abs(t_end))   # what counts as the end of the step
             while self.time < t_end - tol:
@@ -487,7 +517,10 @@ class MPSSolver(Solver):
                 else:
                     h = left / n
                 if matching:
-                    self.match_uz_step = base + slope * ((self.time + 0.5 * h - t0) / dt)
+                    frac = (self.time + 0.5 * h - t0) / dt
+                    self.match_uz_step = base + slope * frac
+                    if self.patch:
+                        self.match_ux_step = base_x + slope_x * frac
                 self._step(h)
                 if mean:   # the row's head averaged over the sub-steps (matching.sample)
                     q, ke = self._matching_head()
@@ -509,6 +542,16 @@ class MPSSolver(Solver):
             self.probe_mean = (self.time, np.where(wet > 0, acc_p / span, np.nan))
         if matching:
             self.match_uz_last = u_new
+            if self.patch:
+                self.match_ux_last = ux_new
+
+    @staticmethod
+    def _in_step(mode: str, u_new: np.ndarray, u_old: np.ndarray):
+        """(base, slope) of a matching velocity over a coupling step, u = base + slope s at
+        the fraction s of the step (matching.row_velocity), from the value just set and the
+        previous step's."""
+        return {"hold": (u_new, 0.0 * u_new), "ramp": (u_old, u_new - u_old),
+                "extrapolate": (u_new, u_new - u_old)}[mode]
 
     def _tick(self, key: str, t0: float) -> float:
         """Add the wall time since t0 to stage ``key`` (``timings``), and the process CPU
@@ -742,17 +785,29 @@ class MPSSolver(Solver):
         self._boundary(name)
         idx = self.match_idx
         pts = self.pos[idx].copy()
-        nrm = np.tile([0.0, -1.0], (idx.size, 1))
+        nrm = self._patch_normals() if self.patch else np.tile([0.0, -1.0], (idx.size, 1))
         mm = self.match_mean
         if mm is not None and abs(mm[0] - self.time) <= 1e-12 * max(1.0, abs(self.time)):
             q, ke = mm[1].copy(), mm[2].copy()
         else:
             q, ke = self._matching_head()
+        if self.patch:   # no head where there was no water at the start
+            q[self.match_dry] = np.nan
+            ke[self.match_dry] = np.nan
         # reported as a pressure: the coupling's P/rho + g z (with the row's z) gives q back
         p = self.settings.rho * (q - self.settings.g * pts[:, 1])
         return Interface(points=pts, normals=nrm,
                          fields={"p": p, "z": pts[:, 1].copy(), "x": pts[:, 0].copy(),
                                  "ke": ke}, time=self.time)
+
+    def _patch_normals(self) -> np.ndarray:
+        """Unit normals out of the fluid at a patch's polyline points: (1, 0) on the right
+        side, (0, -1) on the bottom, (-1, 0) on the left side (a corner is its side's)."""
+        x = self.ref[self.match_idx, 0]
+        nrm = np.tile([0.0, -1.0], (x.size, 1))
+        nrm[x > self.length - 0.5 * self.settings.dp] = (1.0, 0.0)
+        nrm[x < 0.5 * self.settings.dp] = (-1.0, 0.0)
+        return nrm
 
     def _matching_head(self) -> tuple[np.ndarray, np.ndarray]:
         """The head q = P/rho + g z at the matching particles (m^2/s^2; matching.pressure)
@@ -768,8 +823,9 @@ class MPSSolver(Solver):
             pairs = self._matching_pairs()
             fpos, fp, fv = self.pos, self.p, self.vel
             if ms.pressure == "fluid":  # the compiled twin of fluid_head, both heads at once
-                slope = (-self.match_az if ms.head_slope == "acceleration"
-                         else np.zeros(pts.shape[0]))
+                slope = self._head_slope()
+                if slope is None:
+                    slope = np.zeros((pts.shape[0], 2))
                 q, ke = K.row_head(pts, fpos, fp, fv, self.kind, pairs[0], pairs[1], radius,
                                    s.rho, s.g, np.ascontiguousarray(slope, dtype=float), q)
                 return self._head_to_line(q), ke
@@ -779,7 +835,7 @@ class MPSSolver(Solver):
                             & (self.pos[:, 1] < pts[:, 1].max() + radius))[0]
             fpos, fp, fv = self.pos[fl], self.p[fl], self.vel[fl]
         if ms.pressure in ("fluid", "fit"):
-            slope = -self.match_az if ms.head_slope == "acceleration" else None
+            slope = self._head_slope()
             q = fluid_head(pts, fpos, fp, s.rho, s.g, radius, q, fit=ms.pressure == "fit",
                            slope=slope, pairs=pairs)
         # kinetic head |u|^2/2 of the fluid near each matching particle (the Bernoulli term
@@ -788,11 +844,24 @@ class MPSSolver(Solver):
                         np.zeros(pts.shape[0]), pairs=pairs)
         return self._head_to_line(q), ke
 
+    def _head_slope(self) -> np.ndarray | None:
+        """The head's gradient (dq/dx, dq/dz) at each matching particle that
+        matching.head_slope = 'acceleration' assumes, (n, 2) 1/s^2: -a, a the particle's
+        acceleration (Euler: grad q = -Du/Dt); the row moves vertically only, so there
+        dq/dx = 0. None with head_slope = 'none'."""
+        if self.settings.matching.head_slope != "acceleration":
+            return None
+        sx = -self.match_ax if self.patch else np.zeros(self.match_idx.size)
+        return np.column_stack([sx, -self.match_az])
+
     def _head_to_line(self, q: np.ndarray) -> np.ndarray:
         """matching.head_level = 'line': the row's head carried from the row's height
-        -depth + zeta to the fixed line z = -depth with dq/dz = -a_row: q + a_row zeta."""
+        -depth + zeta to the fixed line z = -depth with dq/dz = -a_row: q + a_row zeta (a
+        patch's points to their rest positions: q + a . displacement)."""
         if self.settings.matching.head_level != "line":
             return q
+        if self.patch:
+            return q + self.match_az * self.match_dz + self.match_ax * self.match_dx
         return q + self.match_az * self.match_dz
 
     def _shift_mask(self) -> np.ndarray:
@@ -841,14 +910,19 @@ class MPSSolver(Solver):
         self._boundary(name)
         n = self.match_idx.size
         if interface.size != n:
+            order = "along the polyline" if self.patch else "in order of x"
             raise ValueError(f"matching interface needs {n} values (one per matching particle, "
-                             f"in order of x), got {interface.size}")
+                             f"{order}), got {interface.size}")
+        if self.patch and "u_x" not in interface.fields:
+            raise ValueError("a patch's matching interface needs u_x as well as u_z (its "
+                             "sides move horizontally)")
         self.match_uz = np.array(interface["u_z"], dtype=float)
         if "u_x" in interface.fields:
             self.match_ux = np.array(interface["u_x"], dtype=float)
 
     # ------------------------------------------------------------------ state
     _STATE = ("pos", "vel", "p", "kind", "group", "column", "ref", "surface", "ndens")
+    _PATCH = ("match_dx", "match_ux_prev", "match_ax", "match_ux_last")   # sides' motion
 
     def save_state(self):
         st = {k: getattr(self, k).copy() for k in self._STATE}
@@ -865,6 +939,9 @@ class MPSSolver(Solver):
             st["match_uz_prev"] = self.match_uz_prev.copy()
             st["match_az"] = self.match_az.copy()
             st["match_uz_last"] = self.match_uz_last.copy()
+            if self.patch:
+                for k in self._PATCH:
+                    st[k] = getattr(self, k).copy()
             if self.match_mean is not None:
                 st["match_mean_t"] = float(self.match_mean[0])
                 st["match_mean_q"] = self.match_mean[1].copy()
@@ -885,6 +962,9 @@ class MPSSolver(Solver):
             self.match_uz_prev = np.array(state.get("match_uz_prev", self.match_uz)).copy()
             self.match_az = np.array(state.get("match_az", 0.0 * self.match_uz)).copy()
             self.match_uz_last = np.array(state.get("match_uz_last", self.match_uz)).copy()
+            if self.patch:
+                for k in self._PATCH:
+                    setattr(self, k, np.array(state[k]).copy())
             self.match_mean = None
             if "match_mean_t" in state:
                 self.match_mean = (float(state["match_mean_t"]),
