@@ -241,15 +241,23 @@ def number_density(pos: np.ndarray, active: np.ndarray, re: float) -> np.ndarray
     return out
 
 
-def _fit(t: np.ndarray, y: np.ndarray, om: float, t0: float, om_free: float | None = None):
-    """(amplitude of sin(om t) + phase-shifted part, phase deg vs sin(om t)) of y over t >= t0;
-    with ``om_free`` a free oscillation at that frequency is fitted alongside and left out."""
+def harmonic_fit(t: np.ndarray, y: np.ndarray, om: float, t0: float,
+                 om_free: float | None = None) -> np.ndarray:
+    """Least-squares coefficients of ``A sin(om t) + B cos(om t) + C`` (and, with ``om_free``,
+    a free oscillation at that frequency fitted alongside) to y over t >= t0; y may hold
+    several series as columns. Returns the rows A, B, C, ..."""
     s = t >= t0
     cols = [np.sin(om * t[s]), np.cos(om * t[s]), np.ones(s.sum())]
     if om_free is not None:
         cols += [np.sin(om_free * t[s]), np.cos(om_free * t[s])]
-    B = np.column_stack(cols)
-    c, *_ = np.linalg.lstsq(B, y[s], rcond=None)
+    c, *_ = np.linalg.lstsq(np.column_stack(cols), y[s], rcond=None)
+    return c
+
+
+def _fit(t: np.ndarray, y: np.ndarray, om: float, t0: float, om_free: float | None = None):
+    """(amplitude of sin(om t) + phase-shifted part, phase deg vs sin(om t)) of y over t >= t0;
+    with ``om_free`` a free oscillation at that frequency is fitted alongside and left out."""
+    c = harmonic_fit(t, y, om, t0, om_free)
     return float(np.hypot(c[0], c[1])), float(np.degrees(np.arctan2(c[1], c[0])))
 
 

@@ -25,7 +25,9 @@ exact field continued. No BEM in the loop. Recorded per coupling step:
 With ``--still`` the same patch in still water (a = 0) against the same tank with wall sides:
 the RMS fluid speed over time.
 
-    python -m cosim_validation.mps_patch [--dp 0.02] [--periods 3] [--still --t-end 10]
+    python -m cosim_validation.mps_patch [--dp 0.02] [--periods 3] [--no-side-flow]
+    python -m cosim_validation.mps_patch --whole-tank     # the MPS's own error at this dp
+    python -m cosim_validation.mps_patch --still [--t-end 10]
 
 It drives the solver itself, as ``cosim_validation/mps_layer.py`` does: the exact drive on
 the matching particles needs no second solver and no case file.
@@ -41,6 +43,7 @@ import numpy as np
 
 from cosim import Interface
 from cosim.config import build_settings
+from cosim_validation.mps_layer import harmonic_fit
 from solvers.mps import FLUID
 
 G = 9.81
@@ -168,18 +171,46 @@ def run(dp: float = 0.02, a: float = 0.005, periods: float = 3.0, L: float = 1.0
     return out
 
 
+def run_whole(dp: float = 0.02, a: float = 0.005, periods: float = 3.0, L: float = 1.0,
+              h: float = 0.5, x0: float = 0.2, x1: float = 0.8, dt: float = 0.004) -> dict:
+    """The same wave in the MPS over the whole tank (fixed walls and bottom, started by
+    ``initial.kind = "standing_flat"``), its surface recorded on the columns in [x0, x1] as
+    :func:`run` records the patch's: the MPS's own error at this dp."""
+    from solvers.mps import MPSSolver
+
+    wave = Wave(L, h, a)
+    mps = MPSSolver(build_settings(MPSSolver.Settings, {
+        "dp": dp, "tank": {"length": L, "depth": h},
+        "initial": {"kind": "standing_flat", "amplitude": a}}, "whole"), "whole")
+    mps.initialize(0.0)
+    nf = int(np.count_nonzero(mps.kind == FLUID))
+    xf = mps.pos[:nf, 0]
+    col = np.rint((xf - xf.min()) / dp).astype(int)
+    inside = np.unique(col[(xf > x0) & (xf < x1)])
+    label = np.searchsorted(inside, col)
+    label[~np.isin(col, inside)] = inside.size   # the columns outside: one more label
+    steps = int(round(periods * 2 * np.pi / wave.omega / dt))
+    out = {"t": np.zeros(steps), "eta": np.zeros((steps, inside.size)),
+           "eta_exact": np.zeros((steps, inside.size))}
+    tic = time.perf_counter()
+    for n in range(steps):
+        mps.advance(dt)
+        top, xt = column_top(mps, label, inside.size)
+        out["t"][n], out["eta"][n], out["eta_exact"][n] = mps.time, top, wave.eta(xt, mps.time)
+    out.update(omega=wave.omega, a=a, d=h, dp=dp, k=wave.k, width=L,
+               wall=time.perf_counter() - tic)
+    return out
+
+
 def _parts(normals: np.ndarray) -> np.ndarray:
     """0 right side, 1 bottom, 2 left side (from the normals out of the fluid)."""
     return np.where(normals[:, 0] > 0.5, 0, np.where(normals[:, 0] < -0.5, 2, 1))
 
 
 def _fit(t, Y, om, om_free, t0):
-    """Complex amplitude (of sin(om t), phase + = leading) per column of Y over t >= t0, by
-    least squares with an offset and a free oscillation at om_free fitted alongside."""
-    s = t >= t0
-    B = np.column_stack([np.sin(om * t[s]), np.cos(om * t[s]), np.ones(s.sum()),
-                         np.sin(om_free * t[s]), np.cos(om_free * t[s])])
-    c, *_ = np.linalg.lstsq(B, Y[s], rcond=None)
+    """Complex amplitude (of sin(om t), phase + = leading) per column of Y over t >= t0
+    (mps_layer.harmonic_fit, with the free oscillation at om_free unless None)."""
+    c = harmonic_fit(t, Y, om, t0, om_free)
     return c[0] + 1j * c[1]
 
 
@@ -188,8 +219,10 @@ def report(r: dict, t0: float = 0.25) -> dict:
     column), the surface's and the head's amplitude ratio and phase against the exact ones
     (per part of the polyline: right side, bottom, left side), the water's largest change."""
     a, om = r["a"], r["omega"]
-    kw = r["k"] * (1.0 if r["width"] <= 0 else np.pi / (r["k"] * r["width"]))
-    om_free = float(np.sqrt(G * kw * np.tanh(kw * r["d"])))   # the patch's first sloshing mode
+    # the patch's first sloshing mode (sides and bottom at rest), which the start excites;
+    # none in the whole tank, whose first mode is the wave
+    kw = np.pi / r["width"]
+    om_free = float(np.sqrt(G * kw * np.tanh(kw * r["d"]))) if "q" in r else None
     err = r["eta"] - r["eta_exact"]
     res = {"eta_rms": 100 * float(np.sqrt(np.nanmean(err ** 2))) / a,
            "eta_rms_column": 100 * np.sqrt(np.nanmean(err ** 2, axis=0)) / a}
@@ -197,6 +230,8 @@ def report(r: dict, t0: float = 0.25) -> dict:
                                                         t0)
     ratio = np.vdot(e, m) / np.vdot(e, e)
     res["eta_ratio"] = (float(abs(ratio)), float(np.degrees(np.angle(ratio))))
+    if "q" not in r:   # the whole tank: its surface only
+        return res
     m, e = _fit(r["t"], r["q"], om, om_free, t0), _fit(r["t"], r["q_exact"], om, om_free, t0)
     for name, sel in (("q", slice(None)), ("q_right", r["part"] == 0),
                       ("q_bottom", r["part"] == 1), ("q_left", r["part"] == 2)):
@@ -225,6 +260,8 @@ def main(argv=None) -> int:
                     "held over it)")
     ap.add_argument("--no-side-flow", action="store_true", help="negative control: the "
                     "sides without their horizontal velocity")
+    ap.add_argument("--whole-tank", action="store_true", help="the same wave in the MPS "
+                    "over the whole tank, its surface on the patch's columns")
     ap.add_argument("--still", action="store_true", help="still water, against wall sides")
     ap.add_argument("--t-end", type=float, default=10.0, help="(--still) duration, s")
     args = ap.parse_args(argv)
@@ -238,6 +275,15 @@ def main(argv=None) -> int:
                 f"{v[np.searchsorted(t, m - 1e-9)]:.2f} at {m:g} s" for m in marks
                 if m <= t[-1] + 1e-9) + f"; largest over the last half {v[t > t[-1] / 2].max():.2f}"
                 f" [{r['wall']:.0f} s]")
+        return 0
+    if args.whole_tank:
+        r = run_whole(args.dp, args.amplitude, args.periods, x0=args.x0, x1=args.x1,
+                      dt=args.dt)
+        res = report(r)
+        print(f"whole tank in MPS, dp = {args.dp} m, a = {args.amplitude} m, surface on the "
+              f"columns in [{args.x0}, {args.x1}] m: RMS error {res['eta_rms']:.1f} % of a; "
+              f"amplitude ratio {res['eta_ratio'][0]:.3f}, phase {res['eta_ratio'][1]:+.1f} "
+              f"deg [{r['wall']:.0f} s]")
         return 0
     r = run(args.dp, args.amplitude, args.periods, side_flow=not args.no_side_flow, **common)
     res = report(r)
