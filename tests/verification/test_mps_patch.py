@@ -20,6 +20,9 @@ Measured (``python -m cosim_validation.mps_patch --amplitude 0.01``):
   of its start; the exact flux through the sides is zero at every instant (mode 1 is odd
   about the window's middle). Bound 0.5 %.
 
+At a = 5 mm (the MPS's surface noise, ~1 mm at this dp, is then twice as large a part of a)
+the same run gives 19.6 % of a, ratio 0.83 / +8 deg, head 1.21 / +1 deg, water 0.17 %.
+
 Still water (``--still``), the patch against the same tank with wall sides, 10 s at
 dt_max = 2 ms: the RMS fluid speed stays at 1-2.5 mm/s in both (at the default 1 ms both
 grow alike, to 45 and 51 mm/s by 10 s: the default's still-water limit,
