@@ -85,30 +85,101 @@ def _coordinate(points: np.ndarray, along: str) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 @settings_class
 class InterpolateSettings:
-    along: Literal["x", "z", "arclength"] = param(
+    along: Literal["x", "z", "arclength", "polyline"] = param(
         "x",
         doc="coordinate used to parametrise both point sets (arclength: along each polyline "
-        "from its first point)",
+        "from its first point; polyline: each target point takes the value at its nearest "
+        "point on the source's polyline, for boundaries with vertical parts)",
     )
     fields: tuple[str, ...] = param((), doc="fields to carry (default: all)")
-    outside: Literal["constant", "error"] = param(
-        "constant", doc="target points outside the source range: hold the end value, or fail"
+    outside: Literal["constant", "linear", "error"] = param(
+        "constant", doc="target points outside the source range: hold the end value, "
+        "continue the end segment's slope, or fail"
     )
     tolerance: float = param(
         1e-9, ge=0.0, unit="m", doc="how far outside the source range still counts as inside"
     )
+    offset: float = param(
+        0.0, unit="m", doc="added to the source's x to put it in the target's frame (e.g. "
+        "the window's x0 for a patch whose x is 0 at its left side)"
+    )
+
+
+def _interp_line(xt: np.ndarray, xs: np.ndarray, fs: np.ndarray, outside: str) -> np.ndarray:
+    """Piecewise-linear f(xt) from the samples (xs increasing, fs); beyond the ends held
+    (``outside = "constant"``) or continued with the end segment's slope ("linear")."""
+    out = np.interp(xt, xs, fs)
+    if outside == "linear" and xs.size > 1:
+        lo, hi = xt < xs[0], xt > xs[-1]
+        out[lo] = fs[0] + (xt[lo] - xs[0]) * (fs[1] - fs[0]) / (xs[1] - xs[0])
+        out[hi] = fs[-1] + (xt[hi] - xs[-1]) * (fs[-1] - fs[-2]) / (xs[-1] - xs[-2])
+    return out
+
+
+def polyline_weights(src: np.ndarray, pts: np.ndarray, outside: str = "constant"):
+    """Where the points ``pts`` (m, 2) fall on the polyline through ``src`` (n >= 2, 2) in its
+    order: for each point the segment j of its nearest point on the polyline (the first of
+    equally near ones), the parameter tau along it (0 at src[j], 1 at src[j + 1]) and the
+    distance beyond the polyline's ends along its end segments (0 inside; m).
+
+    A value on the polyline is then ``(1 - tau) f[j] + tau f[j + 1]``: exact for a field linear
+    along each segment. A point whose nearest point is an end of the polyline gets tau clamped
+    to that end (``outside = "constant"``) or unclamped (``"linear"``: the end segment's slope
+    continued, e.g. up a vertical side above its highest source point).
+    """
+    a, b = src[:-1], src[1:]
+    ab = b - a
+    len2 = np.einsum("ij,ij->i", ab, ab)
+    len2 = np.where(len2 > 0.0, len2, 1.0)          # a repeated point: a segment of length 0
+    rel = pts[:, None, :] - a[None, :, :]           # (m, n - 1, 2)
+    tau = np.einsum("mij,ij->mi", rel, ab) / len2
+    near = rel - np.clip(tau, 0.0, 1.0)[..., None] * ab
+    j = np.argmin(np.einsum("mij,mij->mi", near, near), axis=1)
+    t = tau[np.arange(pts.shape[0]), j]
+    last = src.shape[0] - 2
+    beyond = np.where((j == 0) & (t < 0.0), -t, np.where((j == last) & (t > 1.0), t - 1.0, 0.0))
+    beyond = beyond * np.sqrt(len2[j])
+    if outside == "linear":
+        t = np.where((j == 0) & (t < 0.0), t, np.where((j == last) & (t > 1.0), t,
+                                                        np.clip(t, 0.0, 1.0)))
+    else:
+        t = np.clip(t, 0.0, 1.0)
+    return j, t, beyond
 
 
 @transfers.register("interpolate")
 class Interpolate(Transfer):
     """Piecewise-linear interpolation from the source points to the destination's points along a
-    coordinate (x for a horizontal matching line). Source points are sorted by that coordinate."""
+    coordinate (x for a horizontal matching line; source points sorted by it), or onto the
+    source's polyline (``along = "polyline"``: sides and bottom of a window, in the source's
+    order). Source points where a carried field is not finite (e.g. a patch's dry side points)
+    are left out."""
 
     Settings = InterpolateSettings
 
     def apply(self, data: Interface, target: Interface, t: float) -> Interface:
         s = self.settings
-        xs = _coordinate(data.points, s.along)
+        names = _pick(data.fields, s.fields, "interpolate")
+        keep = np.ones(data.size, dtype=bool)
+        for name in names:
+            keep &= np.isfinite(data.fields[name])
+        need = 2 if s.along == "polyline" else 1
+        if keep.sum() < need:
+            raise CouplingError(f"interpolate: {int(keep.sum())} source point(s) with finite "
+                                f"{', '.join(names)}; at least {need} needed")
+        src = data.points[keep] + np.array([s.offset, 0.0])
+        if s.along == "polyline":
+            j, tau, beyond = polyline_weights(src, target.points, s.outside)
+            if s.outside == "error" and beyond.max() > s.tolerance:
+                raise CouplingError(
+                    f"interpolate: a destination point lies {beyond.max():.6g} m beyond the "
+                    "ends of the source's polyline")
+            out = {}
+            for name in names:
+                f = data.fields[name][keep]
+                out[name] = (1.0 - tau) * f[j] + tau * f[j + 1]
+            return Interface(target.points.copy(), target.normals.copy(), out, t)
+        xs = _coordinate(src, s.along)
         xt = _coordinate(target.points, s.along)
         order = np.argsort(xs, kind="stable")
         xs = xs[order]
@@ -120,8 +191,8 @@ class Interpolate(Transfer):
                     f"outside the source range [{xs[0]:.6g}, {xs[-1]:.6g}] m"
                 )
         out = {
-            name: np.interp(xt, xs, data.fields[name][order])
-            for name in _pick(data.fields, s.fields, "interpolate")
+            name: _interp_line(xt, xs, data.fields[name][keep][order], s.outside)
+            for name in names
         }
         return Interface(target.points.copy(), target.normals.copy(), out, t)
 
