@@ -104,6 +104,12 @@ class InitialSettings:
     mode: int = param(1, doc="sloshing mode n of the standing wave", ge=1)
     amplitude: float = param(0.0, doc="standing-wave amplitude a (the crest a quarter period "
                              "after the start)", unit="m", ge=0)
+    tank_length: float = param(0.0, doc="a patch (tank.sides = 'matching'): the length L of "
+                               "the tank the wave stands in (0: this tank's)", unit="m", ge=0)
+    tank_depth: float = param(0.0, doc="a patch: that tank's water depth h (0: this tank's)",
+                              unit="m", ge=0)
+    x_offset: float = param(0.0, doc="a patch: the x in that tank of this tank's x = 0 (the "
+                            "window's x0)", unit="m")
 
 
 @settings_class
@@ -231,11 +237,28 @@ class Settings:
         if self.density_time > 0 and self.g == 0:
             raise SettingsError("density_time is in units of sqrt(dp/g) and needs g > 0",
                                 key="density_time")
-        if self.initial.kind == "standing_flat" and (
+        w0 = self.initial
+        if w0.kind == "standing_flat" and t.sides != "matching" and (
                 t.bottom != "wall" or t.water_x0 > 0 or x1 < t.length - 1e-12):
             raise SettingsError("a standing wave needs the water over the whole tank on a "
                                 "fixed bottom (tank.water_x0 = 0, water_x1 < 0, bottom = "
-                                "'wall')", key="initial.kind")
+                                "'wall'), or a patch (tank.sides = 'matching')",
+                                key="initial.kind")
+        if (w0.tank_length or w0.tank_depth or w0.x_offset) and not (
+                w0.kind == "standing_flat" and t.sides == "matching"):
+            raise SettingsError("places a patch in the standing wave's tank: only with "
+                                "kind = 'standing_flat' and tank.sides = 'matching'",
+                                key="initial.tank_length")
+        if w0.kind == "standing_flat" and t.sides == "matching":
+            length = w0.tank_length or t.length
+            if w0.x_offset < -1e-12 or w0.x_offset + t.length > length + 1e-12:
+                raise SettingsError(f"the patch [{w0.x_offset:g}, {w0.x_offset + t.length:g}] "
+                                    f"m must lie in the wave's tank [0, {length:g}] m",
+                                    key="initial.x_offset")
+            if w0.tank_depth and w0.tank_depth < t.depth + t.water_level:
+                raise SettingsError(f"the wave's water depth {w0.tank_depth:g} m is below the "
+                                    f"patch's {t.depth + t.water_level:g} m",
+                                    key="initial.tank_depth")
         if t.sides == "matching":
             self._check_patch(x1)
         B.check_in_tank(self)   # BODY

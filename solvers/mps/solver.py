@@ -266,6 +266,11 @@ class MPSSolver(Solver):
                 self.match_ux_step = None
                 # points above the still water at the start report no head (get_interface)
                 self.match_dry = self.pos[self.match_idx, 1] > t.water_level
+                if s.initial.kind == "standing_flat":   # the drive as if on before t0
+                    u0 = self._standing_wave_velocity(self.pos[self.match_idx])
+                    self.match_ux, self.match_uz = u0[:, 0].copy(), u0[:, 1].copy()
+                    self.match_ux_prev, self.match_uz_prev = u0[:, 0].copy(), u0[:, 1].copy()
+                    self.match_ux_last, self.match_uz_last = u0[:, 0].copy(), u0[:, 1].copy()
         # domain box for the "left the domain" check and the cell grid
         margin = 6 * dp
         ztop = t.water_level + t.wall_height
@@ -412,11 +417,12 @@ class MPSSolver(Solver):
         """(u, w) at the points pos (n, 2) of the standing wave of InitialSettings at t = 0:
         ``u = -(g a k / omega) sin(k x) C``, ``w = (g a k / omega) cos(k x) S``, C and S the
         cosh and sinh of ``k (z + h)`` over ``cosh(k h)``."""
-        s, t = self.settings, self.settings.tank
-        h = t.depth + t.water_level
-        k = s.initial.mode * math.pi / t.length
-        c = s.g * s.initial.amplitude * k / sloshing_frequency(s.initial.mode, t.length, h, s.g)
-        x, zb = pos[:, 0], pos[:, 1] + t.depth
+        s, t, w0 = self.settings, self.settings.tank, self.settings.initial
+        h = w0.tank_depth or t.depth + t.water_level     # a patch: the wave's tank's
+        length = w0.tank_length or t.length
+        k = w0.mode * math.pi / length
+        c = s.g * w0.amplitude * k / sloshing_frequency(w0.mode, length, h, s.g)
+        x, zb = pos[:, 0] + w0.x_offset, pos[:, 1] + h - t.water_level
         ch = math.cosh(k * h)
         return np.column_stack([-c * np.sin(k * x) * np.cosh(k * zb) / ch,
                                 c * np.cos(k * x) * np.sinh(k * zb) / ch])

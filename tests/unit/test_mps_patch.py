@@ -156,3 +156,37 @@ def test_patch_restarts_bit_for_bit():
     m.advance(0.008)
     np.testing.assert_array_equal(m.pos, a[0])
     np.testing.assert_array_equal(m.get_interface("matching")["p"], a[1])
+
+
+def test_patch_starts_with_the_standing_wave_of_the_tank_it_is_cut_from():
+    from cosim_validation.mps_patch import Wave
+
+    s = build_settings(MPSSolver.Settings, {
+        "dp": DP, "tank": {"length": 0.2, "depth": 0.09, "bottom": "matching",
+                           "sides": "matching", "wall_height": 0.04},
+        "initial": {"kind": "standing_flat", "amplitude": 0.01, "tank_length": 1.0,
+                    "tank_depth": 0.5, "x_offset": 0.3}})
+    m = MPSSolver(s)
+    m.initialize(0.0)
+    wave = Wave(1.0, 0.5, 0.01)
+    fl = m.kind == FLUID
+    ux, uz = wave.velocity(m.pos[fl, 0] + 0.3, m.pos[fl, 1], 0.0)
+    np.testing.assert_allclose(m.vel[fl], np.column_stack([ux, uz]), atol=1e-15)
+    # the matching particles' drive as if it had been on before the start (no impulse)
+    r = m.pos[m.match_idx]
+    ux, uz = wave.velocity(r[:, 0] + 0.3, r[:, 1], 0.0)
+    for a, b in ((m.match_ux, ux), (m.match_ux_prev, ux), (m.match_uz_last, uz)):
+        np.testing.assert_allclose(a, b, atol=1e-15)
+
+
+@pytest.mark.parametrize("initial, key", [
+    ({"kind": "standing_flat", "tank_length": 1.0, "x_offset": 0.9}, "initial.x_offset"),
+    ({"kind": "standing_flat", "tank_depth": 0.05}, "initial.tank_depth"),
+    ({"kind": "still", "tank_length": 1.0}, "initial.tank_length"),
+])
+def test_patch_wave_placement_errors_name_the_key(initial, key):
+    with pytest.raises(SettingsError) as e:
+        build_settings(MPSSolver.Settings, {
+            "dp": DP, "tank": {"length": 0.2, "depth": 0.09, "bottom": "matching",
+                               "sides": "matching"}, "initial": initial})
+    assert e.value.key == key
