@@ -4,7 +4,8 @@
 
 - ``still``: eta = 0, phi = 0.
 - ``standing``: the linear standing wave eta = a cos(n pi x / L), phi = 0 (a sloshing mode at
-  the instant of zero velocity).
+  the instant of zero velocity), or with ``phase = "flat"`` a quarter period earlier: eta = 0,
+  phi = (g a / omega) cos(k x) on the surface (and C(z) cos(k x) times that on a window).
 - ``solitary``: the first-order solitary wave of Boussinesq (1872), travelling in +x, on water
   of depth h::
 

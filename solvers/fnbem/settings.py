@@ -49,6 +49,10 @@ class Initial:
         "a 'file'")
     mode: int = param(1, doc="sloshing mode n of the standing wave", ge=1)
     amplitude: float = param(0.0, doc="standing-wave amplitude a", unit="m", ge=0.0)
+    phase: Literal["crest", "flat"] = param(
+        "crest", doc="standing wave: start at its 'crest' (eta = a cos(k x), phi = 0) or "
+        "'flat', a quarter period earlier (eta = 0, phi = (g a / omega) C(z) cos(k x), also on "
+        "a window until its phi is first set; the start of an MPS patch's 'standing_flat')")
     height: float = param(0.0, doc="solitary-wave height H above still water", unit="m",
                           ge=0.0)
     x0: float = param(0.0, doc="solitary wave: x of its crest at the start", unit="m")
@@ -65,6 +69,9 @@ class Initial:
         elif self.file:
             raise SettingsError(f"a file is read only with kind = 'file', the kind is "
                                 f"'{self.kind}'", key="file")
+        if self.phase != "crest" and self.kind != "standing":
+            raise SettingsError(f"applies to kind = 'standing' only, the kind is "
+                                f"'{self.kind}'", key="phase")
         if self.kind == "solitary" and self.height <= 0.0:
             raise SettingsError("a solitary wave needs a height > 0", key="height")
 

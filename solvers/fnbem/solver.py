@@ -200,6 +200,10 @@ class FNBEMSolver(Solver):
             bnd = self.tank.boundary(t0, x, z)
             self._window_z = bnd.nodes[bnd.window_nodes, 1].copy()
             self._window_z0 = self._window_z.copy()
+            if self.settings.initial.kind == "standing":   # phi = 0 at the crest
+                nodes = bnd.nodes[bnd.window_nodes]
+                self._window_phi = self._standing_flat_phi(nodes[:, 0], nodes[:, 1])
+                self._window_phi0 = self._window_phi.copy()
         self._stage = None
         st = self._current()
         still = self.tank.boundary(t0, x, np.zeros_like(z), self._matching_qn)
@@ -214,6 +218,8 @@ class FNBEMSolver(Solver):
         """eta and phi at the start on the free-surface nodes x (solvers.fnbem.initial)."""
         s, ini = self.settings, self.settings.initial
         if ini.kind == "standing":
+            if ini.phase == "flat":
+                return np.zeros_like(x), self._standing_flat_phi(x, np.zeros_like(x))
             k = ini.mode * math.pi / s.length
             return ini.amplitude * np.cos(k * x), np.zeros_like(x)
         if ini.kind == "solitary":
@@ -224,6 +230,18 @@ class FNBEMSolver(Solver):
             except SettingsError as exc:
                 raise exc.with_prefix("initial") from None
         return np.zeros_like(x), np.zeros_like(x)
+
+    def _standing_flat_phi(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """phi (m^2/s) of the linear standing wave at the points (x, z) at its flat phase,
+        ``(g a / omega) cos(k x) cosh(k (z + h)) / cosh(k h)`` (``initial.phase = "flat"``;
+        0 at the crest)."""
+        s, ini = self.settings, self.settings.initial
+        if ini.phase != "flat":
+            return np.zeros_like(x)
+        k = ini.mode * math.pi / s.length
+        omega = math.sqrt(s.gravity * k * math.tanh(k * s.depth))
+        return (s.gravity * ini.amplitude / omega * np.cos(k * x)
+                * np.cosh(k * (z + s.depth)) / math.cosh(k * s.depth))
 
     def finalize(self) -> None:
         self._stage = None

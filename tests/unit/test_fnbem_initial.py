@@ -148,3 +148,38 @@ file = "start.csv"
     assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
     assert str(case) in lines[0] and "solvers.tank.initial.file" in lines[0]
     assert str(tmp_path / "start.csv") in lines[0] and "must cover" in lines[0]
+
+
+def test_standing_wave_from_its_flat_phase_reaches_the_crest_a_quarter_period_later():
+    """phase = 'flat': eta = 0 and the wave's phi, on the surface and on a window; a quarter
+    period on, the crest a cos(k x) (linear theory at ka = 0.003, 30 elements: within 2 %)."""
+    a, L, h = 0.001, 2.0, 0.5
+    k = math.pi / L
+    w = math.sqrt(9.81 * k * math.tanh(k * h))
+    sv = FNBEMSolver(build_settings(Settings, {
+        "length": L, "depth": h, "mesh": {"free_surface": 30, "bottom": 16, "walls": 6},
+        "window": {"x0": 0.6, "x1": 1.4, "depth": 0.25, "sides": 4, "bottom": 8},
+        "initial": {"kind": "standing", "amplitude": a, "phase": "flat"}}), "tank")
+    sv.initialize(0.0)
+    np.testing.assert_allclose(sv.z, 0.0)
+    np.testing.assert_allclose(sv.phi, 9.81 * a / w * np.cos(k * sv.x), rtol=1e-12)
+    itf = sv.get_interface("window")
+    x, z = itf.points.T
+    np.testing.assert_allclose(itf["phi"], 9.81 * a / w * np.cos(k * x)
+                               * np.cosh(k * (z + h)) / np.cosh(k * h), rtol=1e-12, atol=1e-15)
+    quarter, n = 0.5 * math.pi / w, 40
+    for _ in range(n):   # the window's phi from the exact wave at the step's end
+        t = sv.time + quarter / n
+        itf = sv.get_interface("window")
+        x, z = itf.points.T
+        phi = (9.81 * a / w * np.cos(k * x) * np.cosh(k * (z + h)) / np.cosh(k * h)
+               * math.cos(w * t))
+        sv.set_interface("window", itf.replace(fields={"phi": phi}))
+        sv.advance(quarter / n)
+    assert np.abs(sv.z - a * np.cos(k * sv.x)).max() < 0.02 * a
+
+
+def test_phase_is_for_the_standing_wave_only():
+    with pytest.raises(SettingsError) as e:
+        build_settings(Settings, {"initial": {"kind": "still", "phase": "flat"}})
+    assert e.value.key == "initial.phase"
