@@ -415,6 +415,10 @@ class TimeIntegralSettings:
     out: str = param(doc="name of the integrated field")
     scale: float = param(1.0, doc="factor on the integral (-1 for phi = -int (P/rho + g z) dt)")
     initial: float = param(0.0, doc="value of the integral at the first call")
+    start: Literal["initial", "target"] = param(
+        "initial", doc="the integral's value at the first call: `initial`, or the "
+        "destination's own current `out` at the same points (after an interpolate; e.g. a "
+        "window's phi at the start of a wave)")
     method: Literal["trapezoid", "left", "right"] = param(
         "trapezoid", doc="quadrature of each step: trapezoid (2nd order), left or right point"
     )
@@ -441,6 +445,14 @@ class TimeIntegral(Transfer):
         f = np.array(data.fields[_pick(data.fields, (s.field,), "time_integral")[0]])
         if self._b is None:
             value = np.full(f.shape, s.initial)
+            if s.start == "target":
+                if s.out not in target.fields or target.size != f.size:
+                    raise CouplingError(
+                        f"time_integral: start = 'target' needs the destination's '{s.out}' at "
+                        f"the {f.size} points of the data (an interpolate before it); the "
+                        f"destination has {target.size} points with "
+                        f"{', '.join(sorted(target.fields)) or 'no fields'}")
+                value = np.array(target.fields[s.out], dtype=float)
             self._a = self._b = (t, value, f)
         else:
             if t > self._b[0]:

@@ -90,3 +90,17 @@ def test_along_x_can_continue_the_end_slopes():
     tgt = Interface(np.column_stack([xt, 0 * xt]), np.zeros((3, 2)), {})
     out = Interpolate(InterpolateSettings(outside="linear", offset=0.5)).apply(src, tgt, 0.0)
     np.testing.assert_allclose(out["f"], 2 * (xt - 0.5) + 1)
+
+
+def test_time_integral_can_start_from_the_destinations_own_value():
+    from cosim.transfer import TimeIntegral, TimeIntegralSettings
+
+    pts = np.array([[0.0, 0.0], [1.0, 0.0]])
+    tgt = Interface(pts, np.zeros_like(pts), {"phi": np.array([2.0, -1.0])})
+    op = TimeIntegral(TimeIntegralSettings(field="q", out="phi", scale=-1.0, start="target"))
+    q = Interface(pts, np.zeros_like(pts), {"q": np.array([1.0, 3.0])})
+    np.testing.assert_allclose(op.apply(q, tgt, 0.0)["phi"], [2.0, -1.0])
+    np.testing.assert_allclose(op.apply(q, tgt, 0.5)["phi"], [1.5, -2.5])
+    with pytest.raises(CouplingError, match="start = 'target'"):
+        TimeIntegral(TimeIntegralSettings(field="q", out="phi", start="target")).apply(
+            q, Interface(pts[:1], np.zeros((1, 2)), {"phi": np.zeros(1)}), 0.0)
