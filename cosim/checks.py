@@ -6,7 +6,8 @@ resolution. What makes a run physically wrong is an error:
 
 - the two boundaries an exchange joins are one line: their ends and heights (an MPS matching
   row's z = -tank.depth, a BEM's z = -matching_depth) agree to a twentieth of the finer
-  solver's resolution (particle spacing or shortest element);
+  solver's resolution (particle spacing or shortest element), the source's x moved by its
+  interpolate's ``offset`` (a patch in its own x joined to a window at x0);
 - an exchange without an ``interpolate`` transfer hands over the source's points as they are:
   both sides have the same number of points at the same x; an ``interpolate`` with
   ``outside = "error"`` has the target's points inside the source's range;
@@ -201,23 +202,34 @@ def _exchanges(report: Report, case: Case, geoms: dict[str, Geometry | None]) ->
             continue
         ea, eb = ga.boundaries[ba], gb.boundaries[bb]
         tol = AGREE * min(ga.resolution, gb.resolution)
+        shift = _offset(ex)   # the source's x in the target's frame: x + shift
         pair = frozenset((ex.source, ex.target))
         if pair not in seen:   # the line is the same both ways: report it once
             seen.add(pair)
             named: set[tuple[str, str]] = set()
             for edge in ("x0", "x1", "z0", "z1"):
-                va, vb = _edge(ea, edge), _edge(eb, edge)
+                va, vb = _edge(ea, edge) + (shift if edge[0] == "x" else 0.0), _edge(eb, edge)
                 a, b = _name(sa, ea, edge), _name(sb, eb, edge)
                 if abs(va - vb) <= tol or (a, b) in named:
                     continue
                 named.add((a, b))
                 axis = _EDGES[edge][0]
+                moved = f" (with the interpolate's offset {shift:g} m)" if shift and axis == "x" \
+                    else ""
                 report.error(
-                    f"{a} and {b} must agree (the exchange {ex.source} -> {ex.target} joins "
-                    f"{ea.what} and {eb.what}: {axis} = {va:g} and {vb:g} m)")
+                    f"{a}{moved} and {b} must agree (the exchange {ex.source} -> {ex.target} "
+                    f"joins {ea.what} and {eb.what}: {axis} = {va:g} and {vb:g} m)")
             if len(ea.points) > 1 and len(eb.points) > 1:
                 _spacings(report, ex, ea, eb)
         _transfers(report, i, ex, sa, ea, eb, tol)
+
+
+def _offset(ex: ExchangeSettings) -> float:
+    """The x offset of the exchange's interpolate transfer (0 without one), m."""
+    for table in ex.transfers:
+        if table.get("type") == "interpolate":
+            return float(table.get("offset", 0.0))
+    return 0.0
 
 
 def _transfers(report: Report, i: int, ex: ExchangeSettings, solver: str, ea: Extent,
@@ -248,13 +260,13 @@ def _transfers(report: Report, i: int, ex: ExchangeSettings, solver: str, ea: Ex
         kind = table.get("type")
         if (kind == "interpolate" and t.outside == "error" and t.along == "x" and ea.points
                 and eb.points):
-            if min(eb.points) < min(ea.points) - t.tolerance or \
-                    max(eb.points) > max(ea.points) + t.tolerance:
+            lo, hi = min(ea.points) + t.offset, max(ea.points) + t.offset
+            if min(eb.points) < lo - t.tolerance or max(eb.points) > hi + t.tolerance:
                 report.error(
                     f"{key}: outside = 'error', but {ex.target} spans x in [{min(eb.points):g}, "
-                    f"{max(eb.points):g}] m and {ex.source} only "
-                    f"[{min(ea.points):g}, {max(ea.points):g}] m: the first exchange would "
-                    "fail (raise the transfer's tolerance, or outside = 'constant')")
+                    f"{max(eb.points):g}] m and {ex.source} only [{lo:g}, {hi:g}] m: the first "
+                    "exchange would fail (raise the transfer's tolerance, or outside = "
+                    "'constant')")
         if kind == "restore" and t.by == "z" and ea.z[0] == ea.z[1]:
             if not abs(t.level - ea.z[0]) <= tol:
                 report.error(

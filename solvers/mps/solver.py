@@ -126,10 +126,11 @@ class MPSSolver(Solver):
         domain = Extent("the particle layer", (0.0, length), (-depth, top),
                         {**edges, "z1": ("tank.wall_height", t.wall_height)})
         bounds = {}
-        if t.sides == "matching":   # a polyline: no points in order of x
+        if t.sides == "matching":   # a polyline: no points in order of x; the sides' wet
+            # part at rest reaches the still water (above it they stand dry)
             bounds["matching"] = Extent(
-                "the matching sides and bottom", (0.0, length), (-depth, top),
-                {**edges, "z1": ("tank.wall_height", t.wall_height)})
+                "the matching sides and bottom", (0.0, length), (-depth, t.water_level),
+                {**edges, "z1": ("tank.water_level", t.water_level)})
         elif t.bottom == "matching":
             nx = int(round(length / s.dp))
             bounds["matching"] = Extent(
