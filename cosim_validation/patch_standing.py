@@ -8,6 +8,8 @@ its flat phase in both. Recorded every coupling step:
 * inside the window the patch's surface per particle column (the highest particle of those
   that started in the column + dp/2, ``mps_patch.column_top``) against the tank alone's
   surface at that particle's x;
+* the error of fnbem's velocity on the window against the linear wave's, at the window's two
+  bottom corners (their double nodes) and the largest elsewhere;
 * the water: fnbem's ``volume_balance`` (its volume change plus what left through the window)
   and the patch's, the width times the columns' mean rise; their sum is the coupled run's
   volume error, the patch's alone the window's net inflow as the particles hold it.
@@ -28,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.case import apply_overrides, case_from_dict, parse_override
-from cosim_validation.mps_patch import _fit, column_top
+from cosim_validation.mps_patch import Wave, _fit, column_top
 from solvers.mps import FLUID
 
 CASES = Path(__file__).resolve().parents[1] / "cases" / "patch"
@@ -69,7 +71,12 @@ def run(periods: float = 3.0, overrides: dict | None = None, verbose: bool = Tru
     label = np.rint((xf - xf.min()) / dp).astype(int)
     n_col = int(label.max()) + 1
     out = {k_: np.zeros(steps) for k_ in ("t", "eta_left", "eta_left_ref", "volume_tank",
-                                          "volume_patch")}
+                                          "volume_patch", "u_corner", "u_window")}
+    win = tank.get_interface("window").points
+    d = tank.settings.window.depth
+    corner = (np.abs(win[:, 1] + d) < 1e-9) & ((np.abs(win[:, 0] - x0) < 1e-9)
+                                                | (np.abs(win[:, 0] - x0 - width) < 1e-9))
+    wave = Wave(tank.settings.length, tank.settings.depth, ini.amplitude)
     out["eta"], out["eta_ref"] = np.zeros((steps, n_col)), np.zeros((steps, n_col))
     tic = time.perf_counter()
     for n in range(steps):
@@ -82,10 +89,16 @@ def run(periods: float = 3.0, overrides: dict | None = None, verbose: bool = Tru
         out["eta"][n], out["eta_ref"][n] = top, surface_at(ref, xt + x0)
         out["volume_tank"][n] = float(tank.series()["volume_balance"])
         out["volume_patch"][n] = width * float(np.mean(top))
-        if verbose and (n + 1) % 100 == 0:
+        itf = tank.get_interface("window")
+        ux, uz = wave.velocity(*itf.points.T, cpl.time)
+        err = np.hypot(itf["u_x"] - ux, itf["u_z"] - uz)
+        out["u_corner"][n], out["u_window"][n] = err[corner].max(), err[~corner].max()
+        if verbose and (n + 1) % 25 == 0:
             print(f"  t = {cpl.time:.2f} s  eta(0.3) {1e3 * out['eta_left'][n]:+.2f} / "
                   f"{1e3 * out['eta_left_ref'][n]:+.2f} mm  patch rise "
-                  f"{1e3 * np.mean(top):+.2f} mm  [{time.perf_counter() - tic:.0f} s]",
+                  f"{1e3 * np.mean(top):+.2f} mm  window u error: bottom corners "
+                  f"{1e3 * out['u_corner'][n]:.1f}, elsewhere {1e3 * out['u_window'][n]:.1f} "
+                  f"mm/s  [{time.perf_counter() - tic:.0f} s]",
                   flush=True)
     out.update(a=ini.amplitude, omega=omega, width=width, length=tank.settings.length,
                wall=time.perf_counter() - tic, x=xf.min() + dp * np.arange(n_col) + x0)
@@ -95,9 +108,10 @@ def run(periods: float = 3.0, overrides: dict | None = None, verbose: bool = Tru
 def report(r: dict, t0: float = 0.25) -> dict:
     """RMS differences (% of a) from the tank alone at x = 0.3 m and over the patch's
     columns, the surfaces' amplitude ratio and phase there (a fit of sin, cos of the wave and
-    a constant after t0), and the largest volume error and patch water change as a mean level
+    a constant after t0, or after the middle of a shorter run), and the largest volume error and patch water change as a mean level
     over the tank, % of a."""
     a, om = r["a"], r["omega"]
+    t0 = min(t0, 0.5 * float(r["t"][-1]))   # a short run: fit from its middle
     res = {"left_rms": 100 * float(np.sqrt(np.mean((r["eta_left"] - r["eta_left_ref"]) ** 2))) / a,
            "patch_rms": 100 * float(np.sqrt(np.mean((r["eta"] - r["eta_ref"]) ** 2))) / a}
     for name, m, e in (("left", r["eta_left"][:, None], r["eta_left_ref"][:, None]),
