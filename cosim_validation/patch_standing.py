@@ -108,8 +108,8 @@ def run(periods: float = 3.0, overrides: dict | None = None, verbose: bool = Tru
 def report(r: dict, t0: float = 0.25) -> dict:
     """RMS differences (% of a) from the tank alone at x = 0.3 m and over the patch's
     columns, the surfaces' amplitude ratio and phase there (a fit of sin, cos of the wave and
-    a constant after t0, or after the middle of a shorter run), and the largest volume error and patch water change as a mean level
-    over the tank, % of a."""
+    a constant after t0, or after the middle of a shorter run), and the largest volume error
+    and patch water change as a mean level over the tank, % of a."""
     a, om = r["a"], r["omega"]
     t0 = min(t0, 0.5 * float(r["t"][-1]))   # a short run: fit from its middle
     res = {"left_rms": 100 * float(np.sqrt(np.mean((r["eta_left"] - r["eta_left_ref"]) ** 2))) / a,
