@@ -651,7 +651,8 @@ class MPSSolver(Solver):
         # made the still-water column oscillate acoustically (hydrostatic RMS error 27 %).
         gam = GAMMA_PLAIN
         if self.lownoise:
-            gam = density_weight(s, dt, self._max_fluid_speed())
+            # the fastest particle matters only with density_time (an O(n) pass otherwise)
+            gam = density_weight(s, dt, self._max_fluid_speed() if s.density_time > 0 else 0.0)
         if s.sound_speed > 0:
             lap_diag = dt * dt * self.lap_coef * self.n0_lap
             drel = s.rho * rel
